@@ -1,0 +1,5 @@
+import sys
+
+from lfdkit.cli import main
+
+sys.exit(main())

@@ -1,0 +1,1 @@
+"""CLI command modules; each exposes ``register(app)`` (see :mod:`lfdkit.cli`)."""
