@@ -58,7 +58,9 @@ _register_commands()
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     try:
-        app(args=argv, standalone_mode=False)
+        rv = app(args=argv, standalone_mode=False)
+        if isinstance(rv, int):  # typer.Exit(code) comes back as the return value here
+            return rv
     except LfdkitError as err:
         typer.echo(f"error: {err}", err=True)
         return 1

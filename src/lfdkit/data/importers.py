@@ -23,7 +23,7 @@ import h5py
 import numpy as np
 
 from lfdkit.data import transforms as tf
-from lfdkit.data.demonstration import Demonstration
+from lfdkit.data.demonstration import CHANNEL_WIDTHS, Demonstration
 from lfdkit.data.demoset import DemoSet
 from lfdkit.data.errors import DemoError
 from lfdkit.data.store import _demo_index
@@ -170,7 +170,7 @@ def read_csv(path: str | os.PathLike, *, task: str | None = None, source: str = 
         columns.setdefault(channel, {})[k] = j
     channels = {}
     for channel, comps in columns.items():
-        width = max(comps) + 1
+        width = CHANNEL_WIDTHS.get(channel.split("/", 1)[0], max(comps) + 1)
         missing = sorted(set(range(width)) - set(comps))
         if missing:
             raise DemoError(f"missing component(s) {missing}", channel=channel, **where)
