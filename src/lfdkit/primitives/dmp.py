@@ -38,7 +38,7 @@ IROS 2012 / "Incremental semantically grounded learning from demonstration", RSS
 
 >>> import numpy as np
 >>> t = np.linspace(0.0, 1.0, 200)
->>> y = np.c_[np.sin(np.pi * t) + t, t ** 2]
+>>> y = np.c_[np.sin(np.pi * t) ** 2, 3 * t ** 2 - 2 * t ** 3]  # at rest at both ends
 >>> dmp = DMP(n_basis=30).fit(t, y)
 >>> x = dmp.rollout()
 >>> x.shape, bool(np.abs(x - y).max() < 1e-2)
