@@ -1,0 +1,182 @@
+"""Zero-velocity-crossing and contact-change segmentation (Manschitz et al. 2020, Sec. 2.1).
+
+Per controlled entity of each arm:
+
+- ``position``: the end-effector position (m) together with the wrist force scaled by
+  ``force_scale`` (1/40: 4 N count like 10 cm), world frame;
+- ``orientation``: the end-effector rotation (rad) together with the wrist torque scaled by
+  ``torque_scale``;
+- ``hand``: the gripper opening.
+
+The wrench is smoothed first with a Hann window of ``hann_seconds`` (the paper's 100 samples at
+200 Hz, i.e. 0.5 s, scaled to the data's rate). At a *zero-velocity crossing* the entity comes
+to rest (speed below ``speed_threshold``) and starts a new motion; the boundary is put where the
+new motion starts, so that a segment is one motion and the rest after it. A *contact change*
+is where the smoothed force magnitude crosses ``contact_threshold``. Each is a boundary;
+segments shorter than ``min_seconds`` are merged into their neighbour.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from scipy.signal.windows import hann
+from scipy.spatial.transform import Rotation
+
+from lfdkit.data import transforms as tf
+from lfdkit.data.demonstration import Demonstration
+from lfdkit.data.segment import Segment
+from lfdkit.segment.base import Segmenter, register_segmenter
+
+__all__ = ["ZVC", "angular_velocity", "entity_signals", "hann_smooth"]
+
+
+def hann_smooth(x: np.ndarray, window: int) -> np.ndarray:
+    """Smooth ``x (T, d)`` with a normalised Hann window of ``window`` samples (edges padded)."""
+    x = np.asarray(x, dtype=float)
+    if window < 3 or len(x) < 3:
+        return x.copy()
+    w = hann(window + 2)[1:-1]
+    w /= w.sum()
+    half = len(w) // 2
+    padded = np.pad(x, ((half, len(w) - 1 - half), (0, 0)), mode="edge")
+    return np.stack([np.convolve(padded[:, j], w, mode="valid") for j in range(x.shape[1])], 1)
+
+
+def angular_velocity(t: np.ndarray, quats: np.ndarray) -> np.ndarray:
+    """World-frame angular velocity ``(T, 3)`` rad/s of a quaternion trajectory ``(T, 4)``."""
+    r = tf.as_rotation(tf.quat_continuity(quats))
+    if len(t) < 2:
+        return np.zeros((len(t), 3))
+    step = (r[1:] * r[:-1].inv()).as_rotvec() / np.diff(t)[:, None]
+    w = np.empty((len(t), 3))
+    w[0], w[-1] = step[0], step[-1]
+    w[1:-1] = 0.5 * (step[1:] + step[:-1])
+    return w
+
+
+def entity_signals(demo: Demonstration, arm: str, *, hann_seconds: float = 0.5,
+                   force_scale: float = 1 / 40, torque_scale: float = 1 / 4
+                   ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Per entity ``(signal (T, d), velocity (T, d))``, preprocessed as in the module docstring."""
+    t = demo.t
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
+    window = int(round(hann_seconds / dt))
+    pose = demo.ee_pose(arm)
+    wrench = demo.channels.get(f"wrench/{arm}")
+    wrench = np.zeros((len(t), 6)) if wrench is None else hann_smooth(wrench, window)
+    out = {}
+    pos = np.concatenate([pose[:, :3], force_scale * wrench[:, :3]], axis=1)
+    out["position"] = (pos, np.gradient(pos, t, axis=0) if len(t) > 1 else np.zeros_like(pos))
+    rotvec = Rotation.from_quat(tf.quat_continuity(pose[:, 3:7]), scalar_first=True).as_rotvec()
+    ori = np.concatenate([rotvec, torque_scale * wrench[:, 3:6]], axis=1)
+    wv = angular_velocity(t, pose[:, 3:7])
+    tv = np.gradient(ori[:, 3:], t, axis=0) if len(t) > 1 else np.zeros((len(t), 3))
+    out["orientation"] = (ori, np.concatenate([wv, tv], axis=1))
+    grip = demo.channels.get(f"gripper/{arm}")
+    if grip is not None:
+        out["hand"] = (grip, np.gradient(grip, t, axis=0) if len(t) > 1 else np.zeros_like(grip))
+    return out, wrench
+
+
+def _crossings(speed: np.ndarray, threshold: float) -> list[int]:
+    """Where a new motion starts: ``speed`` rises above ``threshold`` after a rest that followed
+    an earlier motion. Each segment is then one motion and the rest after it (the robot has
+    converged to that primitive's attractor); an initial rest joins the first motion."""
+    moving = speed > threshold
+    rises = np.flatnonzero(~moving[:-1] & moving[1:]) + 1
+    if not moving.any():
+        return []
+    first_motion = int(np.argmax(moving))
+    return [int(i) for i in rises if i > first_motion]
+
+
+def _merge_short(bounds: list[int], n: int, min_len: int) -> list[int]:
+    """Boundaries (exclusive of 0 and n) with every segment at least ``min_len`` long."""
+    b = sorted({int(x) for x in bounds if 0 < x < n})
+    changed = True
+    while changed and b:
+        changed = False
+        edges = [0, *b, n]
+        lengths = np.diff(edges)
+        i = int(np.argmin(lengths))
+        if lengths[i] < min_len:
+            # drop the boundary shared with the shorter neighbour
+            if i == 0:
+                drop = 0
+            elif i == len(lengths) - 1:
+                drop = len(b) - 1
+            else:
+                drop = i - 1 if lengths[i - 1] <= lengths[i + 1] else i
+            b.pop(drop)
+            changed = True
+    return b
+
+
+@register_segmenter("zvc")
+class ZVC(Segmenter):
+    """Zero-velocity crossings and contact changes (see the module docstring).
+
+    Parameters
+    ----------
+    entities : which entities to segment ("position", "orientation", "hand").
+    speed_threshold : per entity, the speed below which the entity rests (m/s, rad/s, 1/s).
+    contact_threshold : force magnitude (N) whose crossing is a contact change.
+    hann_seconds, force_scale, torque_scale : preprocessing (module docstring).
+    min_seconds : shortest segment kept.
+    """
+
+    def __init__(self, *, entities: Sequence[str] = ("position", "orientation", "hand"),
+                 speed_threshold: dict[str, float] | None = None,
+                 contact_threshold: float = 2.0, hann_seconds: float = 0.5,
+                 force_scale: float = 1 / 40, torque_scale: float = 1 / 4,
+                 min_seconds: float = 0.15) -> None:
+        self.entities = entities
+        self.speed_threshold = speed_threshold
+        self.contact_threshold = contact_threshold
+        self.hann_seconds = hann_seconds
+        self.force_scale = force_scale
+        self.torque_scale = torque_scale
+        self.min_seconds = min_seconds
+
+    def fit(self, demos) -> ZVC:
+        self.thresholds_ = {"position": 0.01, "orientation": 0.05, "hand": 0.2,
+                            **(self.speed_threshold or {})}
+        return self
+
+    def boundaries(self, demo: Demonstration, arm: str) -> dict[str, list[int]]:
+        """Per entity, the sorted boundary indices (excluding 0 and T)."""
+        if not hasattr(self, "thresholds_"):
+            self.fit([demo])
+        sig, wrench = entity_signals(demo, arm, hann_seconds=self.hann_seconds,
+                                     force_scale=self.force_scale,
+                                     torque_scale=self.torque_scale)
+        n = len(demo)
+        dt = float(np.median(np.diff(demo.t))) if n > 1 else 1.0
+        min_len = max(1, int(round(self.min_seconds / dt)))
+        contact = np.linalg.norm(wrench[:, :3], axis=1) > self.contact_threshold
+        contact_changes = (np.flatnonzero(np.diff(contact.astype(int)) != 0) + 1).tolist()
+        out = {}
+        for entity in self.entities:
+            if entity not in sig:
+                continue
+            _, vel = sig[entity]
+            speed = np.linalg.norm(vel, axis=1)
+            bounds = _crossings(speed, self.thresholds_[entity])
+            if entity == "position":
+                bounds += contact_changes
+            out[entity] = _merge_short(bounds, n, min_len)
+        return out
+
+    def segment(self, demo: Demonstration) -> list[Segment]:
+        segs = []
+        for arm in demo.arms:
+            for entity, b in self.boundaries(demo, arm).items():
+                edges = [0, *b, len(demo)]
+                segs += [Segment(int(a), int(e), i, entity=entity, arm=arm)
+                         for i, (a, e) in enumerate(zip(edges[:-1], edges[1:], strict=True))]
+        return sorted(segs, key=lambda s: (s.arm or "", s.entity or "", s.start))
+
+    def info(self) -> dict:
+        return {"thresholds": self.thresholds_}

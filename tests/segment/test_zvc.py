@@ -1,0 +1,65 @@
+import numpy as np
+
+from lfdkit.data import Demonstration
+from lfdkit.data.synthetic import minimum_jerk
+from lfdkit.segment import get_segmenter
+from lfdkit.segment.zvc import ZVC, angular_velocity, hann_smooth
+
+
+def three_moves(hz=100.0, force_from=None):
+    pts = [np.zeros(3), np.array([0.2, 0, 0]), np.array([0.2, 0.2, 0]), np.array([0, 0.2, 0.1])]
+    pieces = []
+    for a, b in zip(pts[:-1], pts[1:], strict=True):
+        pieces.append(minimum_jerk(a, b, int(hz)))
+        pieces.append(np.tile(b, (int(0.3 * hz), 1)))  # pause
+    pos = np.concatenate(pieces)
+    n = len(pos)
+    wrench = np.zeros((n, 6))
+    if force_from is not None:
+        wrench[force_from:, 2] = -10.0
+    demo = Demonstration.from_arrays(
+        np.arange(n) / hz, {"ee_pose/right": np.c_[pos, np.tile([1.0, 0, 0, 0], (n, 1))],
+                            "wrench/right": wrench, "gripper/right": np.ones(n)})
+    starts = [0] + list(np.cumsum([len(p) for p in pieces])[1::2][:-1])
+    return demo, starts
+
+
+def test_boundaries_at_motion_starts():
+    demo, starts = three_moves()
+    b = ZVC().fit([demo]).boundaries(demo, "right")
+    assert len(b["position"]) == 2
+    assert np.all(np.abs(np.array(b["position"]) - np.array(starts[1:])) <= 10)  # 0.1 s
+    assert b["orientation"] == [] and b["hand"] == []
+
+
+def test_contact_change_is_a_boundary():
+    demo, starts = three_moves(force_from=50)
+    b = ZVC().fit([demo]).boundaries(demo, "right")["position"]
+    assert any(abs(x - 50) <= 30 for x in b)  # the smoothed force crosses 2 N near 50
+
+
+def test_segments_cover_the_demo_per_entity():
+    demo, _ = three_moves()
+    segs = get_segmenter("zvc").fit([demo]).segment(demo)
+    for entity in ("position", "orientation", "hand"):
+        mine = [s for s in segs if s.entity == entity]
+        assert mine[0].start == 0 and mine[-1].end == len(demo)
+        assert all(a.end == b.start for a, b in zip(mine[:-1], mine[1:], strict=True))
+    demo.annotations["zvc"] = segs
+    demo.validate()
+
+
+def test_min_length_merges_short_stops():
+    demo, _ = three_moves()
+    b = ZVC(min_seconds=5.0).fit([demo]).boundaries(demo, "right")["position"]
+    assert b == []
+
+
+def test_hann_smooth_and_angular_velocity():
+    x = np.r_[np.zeros(50), np.ones(50)][:, None]
+    y = hann_smooth(x, 21)
+    assert np.isclose(y[0, 0], 0) and np.isclose(y[-1, 0], 1) and 0 < y[50, 0] < 1
+    t = np.arange(100) * 0.01
+    ang = 0.5 * t  # 0.5 rad/s about z
+    q = np.c_[np.cos(ang / 2), np.zeros((100, 2)), np.sin(ang / 2)]
+    assert np.allclose(angular_velocity(t, q), [0, 0, 0.5])
