@@ -5,6 +5,8 @@ steps in closed loop, and serialises to a dict of numbers and arrays (:meth:`to_
 :meth:`from_dict`, never pickle).
 """
 
+from lfdkit.primitives.cartesian import CartesianDMP
 from lfdkit.primitives.dmp import DMP
+from lfdkit.primitives.quaternion import QuaternionDMP
 
-__all__ = ["DMP"]
+__all__ = ["DMP", "CartesianDMP", "QuaternionDMP"]

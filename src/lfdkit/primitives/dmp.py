@@ -69,7 +69,19 @@ from lfdkit.primitives._common import (
     trapezoid_weights,
 )
 
-__all__ = ["DMP", "internal_grid"]
+__all__ = ["DMP", "internal_grid", "ridge_fit"]
+
+
+def ridge_fit(feats: np.ndarray, target: np.ndarray, q: np.ndarray, ridge: float) -> np.ndarray:
+    """``argmin_w sum_t q_t ||feats_t w - target_t||^2 + ridge ||w||^2``: ``(n_basis, n_dims)``.
+
+    ``feats (n, n_basis)``, ``target (n, n_dims)``, sample weights ``q (n,)``; one Cholesky
+    solve for all dimensions.
+    """
+    qf = feats * q[:, None]
+    gram = feats.T @ qf
+    gram[np.diag_indices_from(gram)] += ridge
+    return solve(gram, qf.T @ target, assume_a="pos")
 
 
 def internal_grid(t_rel: np.ndarray, max_h: float) -> tuple[np.ndarray, np.ndarray]:
@@ -161,6 +173,10 @@ class DMP:
         self._check_fitted()
         return self.weights_.shape[1]
 
+    def _check_state(self, value: Any, name: str) -> np.ndarray:
+        """A position ``(n_dims,)`` given by a user, validated."""
+        return check_vector(value, self.n_dims_, name)
+
     @property
     def start(self) -> np.ndarray:
         self._check_fitted()
@@ -168,7 +184,7 @@ class DMP:
 
     @start.setter
     def start(self, value: Any) -> None:
-        self._start = check_vector(value, self.n_dims_, "start")
+        self._start = self._check_state(value, "start")
 
     @property
     def goal(self) -> np.ndarray:
@@ -177,7 +193,7 @@ class DMP:
 
     @goal.setter
     def goal(self, value: Any) -> None:
-        self._goal = check_vector(value, self.n_dims_, "goal")
+        self._goal = self._check_state(value, "goal")
 
     @property
     def tau(self) -> float:
@@ -212,10 +228,7 @@ class DMP:
         tau = t[-1] - t[0]
         s = phase(t - t[0], tau, float(self.alpha_s))
         feats = forcing_features(s, *self._basis())
-        q = trapezoid_weights(t)[:, None]
-        gram = feats.T @ (q * feats)
-        gram[np.diag_indices_from(gram)] += float(self.ridge)
-        self.weights_ = solve(gram, feats.T @ (q * f_target), assume_a="pos")
+        self.weights_ = ridge_fit(feats, f_target, trapezoid_weights(t), float(self.ridge))
         self.t_ = t.copy()
         self.start_, self.goal_, self.tau_ = y[0].copy(), y[-1].copy(), float(tau)
         self.reset()
@@ -240,8 +253,8 @@ class DMP:
         if t is None:
             t = self.t_[0] + (self.t_ - self.t_[0]) * (tau / self.tau_)
         t = check_times(t, "t", min_len=1)
-        x0 = self.start if start is None else check_vector(start, self.n_dims_, "start")
-        g = self.goal if goal is None else check_vector(goal, self.n_dims_, "goal")
+        x0 = self.start if start is None else self._check_state(start, "start")
+        g = self.goal if goal is None else self._check_state(goal, "goal")
         return t, x0, g, tau
 
     def _input(self, s: np.ndarray, x0: np.ndarray, g: np.ndarray) -> np.ndarray:
@@ -359,9 +372,8 @@ class DMP:
                     raise ValueError(f"weights must be finite ({obj.n_basis}, n_dims)")
                 obj.weights_ = w
                 obj.t_ = check_times(d["t"], "t", min_len=3)
-                n = w.shape[1]
-                obj.start_ = check_vector(d["start_"], n, "start_")
-                obj.goal_ = check_vector(d["goal_"], n, "goal_")
+                obj.start_ = obj._check_state(d["start_"], "start_")
+                obj.goal_ = obj._check_state(d["goal_"], "goal_")
                 obj.tau_ = check_positive(d["tau_"], "tau_")
                 obj.start, obj.goal, obj.tau = d["start"], d["goal"], d["tau"]
         except (KeyError, TypeError) as exc:
