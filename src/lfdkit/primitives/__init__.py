@@ -5,8 +5,9 @@ steps in closed loop, and serialises to a dict of numbers and arrays (:meth:`to_
 :meth:`from_dict`, never pickle).
 """
 
+from lfdkit.primitives.attractor import AttractorCommand, AttractorMP
 from lfdkit.primitives.cartesian import CartesianDMP
 from lfdkit.primitives.dmp import DMP
 from lfdkit.primitives.quaternion import QuaternionDMP
 
-__all__ = ["DMP", "CartesianDMP", "QuaternionDMP"]
+__all__ = ["DMP", "AttractorCommand", "AttractorMP", "CartesianDMP", "QuaternionDMP"]

@@ -1,0 +1,302 @@
+r"""Linear attractor movement primitive with hybrid force/position axes (Manschitz et al. 2020).
+
+Manschitz et al. 2020, eq. 1: a critically damped spring pulls the end effector to a goal
+expressed in a coordinate frame that moves with an object::
+
+    ddx = alpha (beta (x_g - x) - dx),        x_g = p_F + R_F g       (g: goal in frame F)
+
+``x (n_dims,)`` is the world position, ``(p_F, R_F)`` the frame's world pose at the current
+time, so the goal follows the object. Each axis *of the frame* is either position- or
+force-controlled (Sec. 4.4 and eq. 2): with ``m_i = 1`` on position axes and ``0`` on force
+axes, the selection matrix in the world is ``S = R_F diag(m) R_F^T``, the position controller
+acts on ``S (alpha (beta (x_g - x) - dx))`` and the force controller on the target
+``F = R_F ((1 - m) * f)``, ``f`` the force target in the frame. The controller
+(``lfdkit.sim.control``) combines them as ``u = J^T (Lambda S ddx + (I - S) F)``.
+
+Learning (Sec. 4.3): the goal is the demonstration's last position expressed in the frame at the
+last sample; the force target is the mean force over the demonstration, expressed in the frame,
+on the force axes (zero on position axes). The gains are not learned; ``beta = alpha / 4`` by
+default makes the attractor critically damped.
+
+Rollout integrates the attractor on all axes exactly (matrix exponential), the goal held
+between samples (zero-order hold of the frame's pose): a kinematic preview of the movement.
+
+Reference: S. Manschitz, M. Gienger, J. Kober, J. Peters, "Learning sequential force
+interaction skills", Robotics 9(2):45, 2020.
+
+>>> import numpy as np
+>>> t = np.linspace(0.0, 1.0, 50)
+>>> y = np.outer(1 - np.exp(-5 * t), [0.2, 0.0, 0.1])
+>>> mp = AttractorMP(alpha=20.0).fit(t, y)
+>>> np.round(mp.goal_world(), 3)
+array([0.199, 0.   , 0.099])
+>>> moved = np.array([1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])  # the object moved 1 m along x
+>>> np.round(mp.rollout(np.linspace(0, 3, 4), start=y[0], frame_poses=moved)[-1], 3)
+array([1.199, 0.   , 0.099])
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.linalg import expm
+
+from lfdkit.data import transforms as tf
+from lfdkit.data.frames import Frame
+from lfdkit.primitives._common import (
+    SCHEMA_VERSION,
+    check_dict,
+    check_positive,
+    check_times,
+    check_trajectory,
+    check_vector,
+)
+
+__all__ = ["MODES", "AttractorCommand", "AttractorMP"]
+
+MODES = ("position", "force")
+
+
+@dataclass(frozen=True)
+class AttractorCommand:
+    """What the hybrid controller gets: world-frame arrays.
+
+    acceleration : (n_dims,) desired acceleration, already projected by ``selection``.
+    force : (n_dims,) desired contact force on the force axes (zero elsewhere).
+    selection : (n_dims, n_dims) projector onto the position-controlled subspace.
+    """
+
+    acceleration: np.ndarray
+    force: np.ndarray
+    selection: np.ndarray
+
+
+class AttractorMP:
+    """Attractor MP of Manschitz et al. 2020, eq. 1; equations in the module docstring.
+
+    Parameters
+    ----------
+    alpha : gain ``alpha`` (1/s).
+    beta : gain ``beta`` (1/s); default ``alpha / 4`` (critically damped).
+    frame : the :class:`lfdkit.data.frames.Frame` the goal is expressed in (None: world). It
+        names the frame for the pipeline; its pose is passed to the methods as ``frame_pose``.
+    modes : control mode per frame axis, "position" or "force"; default all "position".
+
+    Attributes (after :meth:`fit`)
+    -------------------------------
+    goal_ : (n_dims,) goal in the frame.  force_target_ : (n_dims,) force target in the frame.
+    n_dims_ : dimension.  duration_ : the demonstration's duration in seconds.
+    """
+
+    _kind = "AttractorMP"
+
+    def __init__(self, alpha: float = 25.0, beta: float | None = None,
+                 frame: Frame | None = None, modes: tuple[str, ...] | None = None) -> None:
+        self.alpha = alpha
+        self.beta = beta
+        self.frame = frame
+        self.modes = modes
+
+    # -- parameters -------------------------------------------------------------------------
+    @property
+    def beta_(self) -> float:
+        return float(self.alpha) / 4.0 if self.beta is None else float(self.beta)
+
+    def _check_params(self, n_dims: int) -> tuple[str, ...]:
+        check_positive(self.alpha, "alpha")
+        check_positive(self.beta_, "beta")
+        if self.frame is not None and not isinstance(self.frame, Frame):
+            raise ValueError(f"frame must be a lfdkit.data.frames.Frame or None, got "
+                             f"{type(self.frame).__name__}")
+        modes = ("position",) * n_dims if self.modes is None else tuple(self.modes)
+        if len(modes) != n_dims:
+            raise ValueError(f"modes has {len(modes)} entries for {n_dims} dimensions")
+        bad = [m for m in modes if m not in MODES]
+        if bad:
+            raise ValueError(f"unknown control mode(s) {bad}, not in {MODES}")
+        return modes
+
+    def _check_fitted(self) -> None:
+        if not hasattr(self, "goal_"):
+            raise ValueError("this AttractorMP is not fitted; call fit(t, y) first")
+
+    @property
+    def mask_(self) -> np.ndarray:
+        """``m (n_dims,)``: 1 on position axes, 0 on force axes (frame axes)."""
+        self._check_fitted()
+        return np.array([1.0 if m == "position" else 0.0 for m in self.modes_])
+
+    # -- frames -----------------------------------------------------------------------------
+    def _frame(self, frame_pose: Any, n: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Frame position ``(d,)`` and rotation ``(d, d)``; identity for None."""
+        d = self.n_dims_ if n is None else n
+        if frame_pose is None:
+            return np.zeros(d), np.eye(d)
+        pose = np.asarray(frame_pose, dtype=float)
+        if d != 3:
+            raise ValueError(f"frame poses need 3-D positions, this primitive has {d} dims")
+        if pose.shape != (7,) or not np.all(np.isfinite(pose)):
+            raise ValueError(f"frame_pose must be a finite (7,) pose, got shape {pose.shape}")
+        return pose[:3], tf.to_matrix(pose)[:3, :3]
+
+    def _frame_seq(self, frame_poses: Any, n: int, d: int):
+        """Frame positions ``(n, d)`` and rotations ``(n, d, d)`` for a sequence of samples."""
+        if frame_poses is None:
+            return np.zeros((n, d)), np.broadcast_to(np.eye(d), (n, d, d))
+        a = np.asarray(frame_poses, dtype=float)
+        if a.shape == (7,):
+            a = np.broadcast_to(a, (n, 7))
+        if d != 3:
+            raise ValueError(f"frame poses need 3-D positions, this primitive has {d} dims")
+        if a.shape != (n, 7) or not np.all(np.isfinite(a)):
+            raise ValueError(f"frame_poses must be finite (7,) or ({n}, 7), got {a.shape}")
+        m = tf.to_matrix(a)
+        return a[:, :3], m[:, :3, :3]
+
+    def goal_world(self, frame_pose: Any = None) -> np.ndarray:
+        """``x_g = p_F + R_F g``: the goal ``(n_dims,)`` in the world for the frame's pose."""
+        self._check_fitted()
+        p, r = self._frame(frame_pose)
+        return p + r @ self.goal_
+
+    def selection(self, frame_pose: Any = None) -> np.ndarray:
+        """``S = R_F diag(m) R_F^T (n_dims, n_dims)``: projector onto the position axes."""
+        self._check_fitted()
+        _, r = self._frame(frame_pose)
+        return (r * self.mask_) @ r.T
+
+    # -- learning ---------------------------------------------------------------------------
+    def fit(self, t: Any, y: Any, frame_poses: Any = None, forces: Any = None) -> AttractorMP:
+        """Learn goal (and force target) from one segment.
+
+        Parameters
+        ----------
+        t : (n_steps,) timestamps; y : (n_steps, n_dims) world positions.
+        frame_poses : (n_steps, 7) or (7,) world poses of ``frame`` (None: world frame).
+        forces : (n_steps, n_dims) measured contact forces in the world (N); needed when an
+            axis is force-controlled, ignored otherwise.
+        """
+        t, y = check_trajectory(t, y)
+        n, d = y.shape
+        self.modes_ = self._check_params(d)
+        p, r = self._frame_seq(frame_poses, n, d)
+        self.n_dims_ = d
+        self.goal_ = r[-1].T @ (y[-1] - p[-1])
+        self.force_target_ = np.zeros(d)
+        if "force" in self.modes_:
+            if forces is None:
+                raise ValueError("force-controlled axes need the demonstration's forces")
+            _, f = check_trajectory(t, forces, width=d, name="forces")
+            local = np.einsum("nji,nj->ni", r, f)  # R^T f per sample
+            self.force_target_ = local.mean(axis=0) * (1.0 - self.mask_)
+        self.duration_ = float(t[-1] - t[0])
+        return self
+
+    # -- execution --------------------------------------------------------------------------
+    def acceleration(self, x: Any, dx: Any, frame_pose: Any = None) -> np.ndarray:
+        """``alpha (beta (x_g - x) - dx)`` on all axes, ``(n_dims,)``."""
+        self._check_fitted()
+        x = check_vector(x, self.n_dims_, "x")
+        dx = check_vector(dx, self.n_dims_, "dx")
+        a, b = float(self.alpha), self.beta_
+        return a * (b * (self.goal_world(frame_pose) - x) - dx)
+
+    def command(self, x: Any, dx: Any, frame_pose: Any = None) -> AttractorCommand:
+        """The hybrid force/position command for the current state (world frame)."""
+        sel = self.selection(frame_pose)
+        _, r = self._frame(frame_pose)
+        return AttractorCommand(acceleration=sel @ self.acceleration(x, dx, frame_pose),
+                                force=r @ ((1.0 - self.mask_) * self.force_target_),
+                                selection=sel)
+
+    def _transition(self, h: float) -> np.ndarray:
+        a, b = float(self.alpha), self.beta_
+        return expm(np.array([[0.0, 1.0], [-a * b, -a]]) * h)
+
+    def step(self, x: Any, dx: Any, dt: float, frame_pose: Any = None
+             ) -> tuple[np.ndarray, np.ndarray]:
+        """Exact step of ``dt`` seconds on all axes, the goal held: ``(x, dx)`` after it."""
+        self._check_fitted()
+        x = check_vector(x, self.n_dims_, "x")
+        dx = check_vector(dx, self.n_dims_, "dx")
+        phi = self._transition(check_positive(dt, "dt"))
+        g = self.goal_world(frame_pose)
+        e = x - g
+        return g + phi[0, 0] * e + phi[0, 1] * dx, phi[1, 0] * e + phi[1, 1] * dx
+
+    def rollout(self, t: Any = None, start: Any = None, frame_poses: Any = None,
+                start_velocity: Any = None, *, return_velocity: bool = False):
+        """Positions ``(n, n_dims)``, one per requested time ``t (n,)``.
+
+        Default ``t``: 200 samples over three times the demonstration's duration. ``start``
+        defaults to the goal's world position in the first frame pose (the rest position);
+        ``frame_poses`` is (7,) or (n, 7), the goal held between samples.
+        """
+        self._check_fitted()
+        d = self.n_dims_
+        if t is None:
+            t = np.linspace(0.0, 3.0 * max(self.duration_, 1e-3), 200)
+        t = check_times(t, "t", min_len=1)
+        n = len(t)
+        p, r = self._frame_seq(frame_poses, n, d)
+        goals = p + np.einsum("nij,j->ni", r, self.goal_)
+        x = goals[0].copy() if start is None else check_vector(start, d, "start")
+        v = np.zeros(d) if start_velocity is None else check_vector(start_velocity, d,
+                                                                     "start_velocity")
+        xs, vs = np.empty((n, d)), np.empty((n, d))
+        xs[0], vs[0] = x, v
+        h = np.diff(t)
+        cache: dict[float, np.ndarray] = {}
+        for k in range(n - 1):
+            phi = cache.get(h[k])
+            if phi is None:
+                phi = cache[h[k]] = self._transition(h[k])
+            e = x - goals[k]
+            x, v = goals[k] + phi[0, 0] * e + phi[0, 1] * v, phi[1, 0] * e + phi[1, 1] * v
+            xs[k + 1], vs[k + 1] = x, v
+        return (xs, vs) if return_velocity else xs
+
+    # -- serialisation ----------------------------------------------------------------------
+    def get_params(self) -> dict[str, Any]:
+        return {"alpha": float(self.alpha),
+                "beta": None if self.beta is None else float(self.beta),
+                "frame": None if self.frame is None else self.frame.to_dict(),
+                "modes": None if self.modes is None else [str(m) for m in self.modes]}
+
+    def to_dict(self) -> dict[str, Any]:
+        """Numbers, strings and arrays only (no pickle)."""
+        d: dict[str, Any] = {"type": self._kind, "version": SCHEMA_VERSION,
+                             "params": self.get_params()}
+        if hasattr(self, "goal_"):
+            d.update(goal=self.goal_.copy(), force_target=self.force_target_.copy(),
+                     modes_=list(self.modes_), duration=self.duration_)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> AttractorMP:
+        """Inverse of :meth:`to_dict`; ValueError for a malformed dict."""
+        check_dict(d, cls._kind)
+        try:
+            p = dict(d["params"])
+            if p.get("frame") is not None:
+                p["frame"] = Frame.from_dict(p["frame"])
+            if p.get("modes") is not None:
+                p["modes"] = tuple(p["modes"])
+            obj = cls(**p)
+            if "goal" in d:
+                goal = np.array(d["goal"], dtype=float)
+                if goal.ndim != 1:
+                    raise ValueError("goal must be a vector")
+                n = len(goal)
+                obj.modes_ = obj._check_params(n)
+                if list(obj.modes_) != list(d["modes_"]):
+                    raise ValueError("modes_ do not match the parameters")
+                obj.n_dims_ = n
+                obj.goal_ = check_vector(goal, n, "goal")
+                obj.force_target_ = check_vector(d["force_target"], n, "force_target")
+                obj.duration_ = float(d["duration"])
+        except (KeyError, TypeError) as exc:
+            raise ValueError(f"malformed serialised {cls._kind}: {exc!r}") from exc
+        return obj
