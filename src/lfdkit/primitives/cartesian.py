@@ -51,7 +51,7 @@ class CartesianDMP:
 
     _kind = "CartesianDMP"
 
-    def __init__(self, n_basis: int = 50, stiffness: float = 400.0, alpha_s: float = 4.0,
+    def __init__(self, n_basis: int = 50, stiffness: float = 1000.0, alpha_s: float = 3.0,
                  overlap: float = 1.0, ridge: float = 1e-10, max_step: float = 2e-3,
                  backend: str = "auto") -> None:
         self.n_basis = n_basis
