@@ -230,12 +230,12 @@ def run(repeats: int, n_shapes: int | None, libraries: list[str]) -> dict[str, A
                                                                         f"{exc}"}
             continue
         result["libraries"][lib] = {"status": "ok", "version": _version(lib), "note": note}
-        for case, fn in (("a", lambda: bench_case_a(fit, rollout, repeats)),
-                         ("lasa", lambda: bench_lasa(fit, rollout, demos))):
+        for case in ("a", "lasa"):
             if case == "lasa" and demos is None:
                 continue
             try:
-                result["cases"][case][lib] = fn()
+                result["cases"][case][lib] = (bench_case_a(fit, rollout, repeats) if case == "a"
+                                              else bench_lasa(fit, rollout, demos))
             except Exception as exc:
                 result["cases"][case][lib] = {"status": "failed",
                                               "reason": f"{type(exc).__name__}: {exc}"}
