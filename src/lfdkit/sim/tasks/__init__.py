@@ -1,0 +1,34 @@
+"""The simulated tasks, one file each, found by name.
+
+>>> from lfdkit.sim.tasks import TASKS
+>>> sorted(TASKS)[:2]
+['box_flip', 'box_stack']
+"""
+
+from __future__ import annotations
+
+from lfdkit.errors import LfdkitError
+from lfdkit.sim.tasks.base import Task
+from lfdkit.sim.tasks.box_stack import BoxStack
+from lfdkit.sim.tasks.push import Push
+from lfdkit.sim.tasks.reach import Reach
+
+__all__ = ["TASKS", "Task", "UnknownTaskError", "make_task"]
+
+TASKS: dict[str, type[Task]] = {c.name: c for c in (BoxStack, Push, Reach)}
+
+
+class UnknownTaskError(LfdkitError, KeyError):
+    """No task of that name."""
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
+def make_task(name: str, **kwargs: float) -> Task:
+    """A new task called ``name`` (``control_hz``, ``timestep`` as keyword arguments)."""
+    try:
+        cls = TASKS[name]
+    except KeyError:
+        raise UnknownTaskError(f"unknown task {name!r}; known: {sorted(TASKS)}") from None
+    return cls(**kwargs)

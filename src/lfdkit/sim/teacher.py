@@ -1,0 +1,275 @@
+"""The scripted teacher: demonstrates a task like a person guiding the arm kinesthetically.
+
+Each task scripts its demonstration in ``Task.demonstrate(teacher)`` with the verbs of
+:class:`Teacher`: ``move`` (a point-to-point motion), ``grip`` (open or close the gripper),
+``wait``. The teacher turns them into commands at the control rate and records every observation
+through the task's own observation path, so a demonstration looks to a learner exactly like a
+rollout looks to the executor.
+
+How it resembles a person (all drawn per demo from the seed):
+
+- minimum-jerk point-to-point motions, ``s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5`` (Flash & Hogan
+  1985), with a pause after each;
+- a speed factor per demo and a jitter per motion; a path bent sideways by ``b sin(pi s)``;
+- small low-frequency noise on the target (an Ornstein-Uhlenbeck process);
+- sometimes a stop halfway through a motion (so real-looking data is over-segmented; the ground
+  truth keeps one segment);
+- forces where the script asks for them (hybrid force/position commands).
+
+Ground truth: every ``move``/``grip``/``wait`` names the segment it belongs to (``label``, frame,
+control); consecutive calls with the same label extend one segment, and the segments cover the
+whole demonstration without gaps or overlaps (the pause after a motion belongs to it).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from lfdkit.data import transforms as tf
+from lfdkit.data.demonstration import TRUTH, Demonstration
+from lfdkit.data.segment import Segment
+from lfdkit.errors import LfdkitError
+from lfdkit.sim import _pose
+from lfdkit.sim.tasks.base import Task
+from lfdkit.sim.types import Command
+
+__all__ = ["Style", "Teacher", "min_jerk", "teach"]
+
+POSITION3 = ("position", "position", "position")
+
+
+def min_jerk(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Minimum-jerk profile ``s`` and ``ds/dtau`` at phases ``tau (n,)`` in [0, 1]."""
+    tau = np.clip(np.asarray(tau, dtype=float), 0.0, 1.0)
+    s = tau ** 3 * (10.0 - 15.0 * tau + 6.0 * tau ** 2)
+    ds = 30.0 * tau ** 2 * (1.0 - tau) ** 2
+    return s, ds
+
+
+@dataclass(frozen=True)
+class Style:
+    """How one demonstration is performed (drawn by :meth:`Style.draw`).
+
+    speed : factor on the nominal speed (0.25 m/s, 1.2 rad/s).
+    pause : range of the pause after each motion, s.
+    stop_prob : chance that a long motion stops halfway for a moment.
+    noise : standard deviation of the target noise, m.
+    bend : sideways bend of a path, as a fraction of its length.
+    """
+
+    speed: float = 1.0
+    pause: tuple[float, float] = (0.15, 0.4)
+    stop_prob: float = 0.15
+    noise: float = 0.0015
+    bend: float = 0.08
+
+    @classmethod
+    def draw(cls, rng: np.random.Generator) -> Style:
+        return cls(speed=float(rng.uniform(0.8, 1.25)),
+                   pause=(float(rng.uniform(0.1, 0.2)), float(rng.uniform(0.3, 0.5))),
+                   stop_prob=0.15, noise=float(rng.uniform(0.0005, 0.002)),
+                   bend=float(rng.uniform(0.0, 0.12)))
+
+
+class Teacher:
+    """Records one scripted demonstration of ``task`` for ``seed``.
+
+    Parameters
+    ----------
+    task : the task (reset by :meth:`start`).
+    seed : layout seed and style seed.
+    record_hz : sampling rate of the recording; the control rate must be a multiple of it.
+    arm : the arm that demonstrates.
+    """
+
+    V_NOMINAL = 0.25
+    W_NOMINAL = 1.2
+
+    def __init__(self, task: Task, seed: int, record_hz: float = 100.0,
+                 arm: str = "right") -> None:
+        k = round(task.control_hz / record_hz)
+        if k < 1 or abs(k * record_hz - task.control_hz) > 1e-6:
+            raise LfdkitError(f"record_hz {record_hz} must divide the control rate "
+                              f"{task.control_hz:g} Hz")
+        self.task, self.seed, self.arm, self._every = task, int(seed), arm, k
+        self.record_hz = float(record_hz)
+        self.rng = np.random.default_rng([self.seed, 7919])
+        self.style = Style.draw(self.rng)
+        self._rows: list[dict[str, np.ndarray]] = []
+        self._segments: list[Segment] = []
+        self._open: tuple[str, str, tuple[str, ...], int] | None = None
+        self._n_steps = 0
+        self._noise = np.zeros(3)
+        self.pose = np.zeros(7)
+        self.opening = 1.0
+        self.grip_force = 20.0
+
+    # --------------------------------------------------------------- recording
+    def start(self) -> None:
+        obs = self.task.reset(self.seed)
+        self.pose = obs.ee_pose[self.arm].copy()
+        self.opening = 1.0
+        self._rows = [obs.channels()]
+
+    def _segment(self, label: str, frame: str, control: tuple[str, ...]) -> None:
+        key = (label, frame, tuple(control))
+        if self._open is not None and self._open[:3] == key:
+            return
+        n = len(self._rows)
+        if self._open is None:
+            self._open = (*key, 0)
+            return
+        lab, fr, ctl, start = self._open
+        if n > start:
+            self._segments.append(Segment(start, n, lab, fr, ctl, arm=self.arm))
+            start = n
+        self._open = (*key, start)
+
+    def _command(self, world_pose: np.ndarray, world_vel: np.ndarray, frame: str,
+                 control: tuple[str, ...], force: np.ndarray | None) -> None:
+        if frame == "world":
+            local, R = world_pose, None
+        else:
+            fpose = self.task.frame_pose(frame)
+            local = _pose.relative(fpose, world_pose)
+            R = _pose.quat_to_mat(fpose[3:])
+        vel = world_vel if R is None else np.concatenate([R.T @ world_vel[:3],
+                                                          R.T @ world_vel[3:]])
+        cmd = Command(pose=local, frame=frame, velocity=vel, control=control, force=force,
+                      gripper=self.opening, gripper_force=self.grip_force, arm=self.arm)
+        obs = self.task.step(cmd)
+        self._n_steps += 1
+        if self._n_steps % self._every == 0:
+            self._rows.append(obs.channels())
+
+    def _noise_step(self) -> np.ndarray:
+        theta = 2.0 * self.task.dt
+        self._noise += -theta * self._noise + self.style.noise * np.sqrt(2 * theta) * \
+            self.rng.standard_normal(3)
+        return self._noise
+
+    # ------------------------------------------------------------------- verbs
+    def move(self, label: str, pos: np.ndarray, quat: np.ndarray | None = None, *,
+             frame: str = "world", control: tuple[str, ...] = POSITION3,
+             force: np.ndarray | None = None, speed: float = 1.0,
+             duration: float | None = None, pause: bool = True, stop: bool = True,
+             bend: bool = True) -> None:
+        """A minimum-jerk motion of the end effector to ``pos`` / ``quat`` (world frame).
+
+        ``frame`` is the frame the segment is annotated with (and the frame the command's
+        ``control`` / ``force`` refer to); ``speed`` scales the nominal speed.
+        """
+        self._segment(label, frame, tuple(control))
+        start = self.pose.copy()
+        goal = np.concatenate([np.asarray(pos, float),
+                               start[3:] if quat is None else np.asarray(quat, float)])
+        if np.dot(goal[3:], start[3:]) < 0:
+            goal[3:] = -goal[3:]
+        dist = float(np.linalg.norm(goal[:3] - start[:3]))
+        ang = float(np.linalg.norm(tf.as_rotation(start).inv().__mul__(
+            tf.as_rotation(goal)).as_rotvec()))
+        jitter = float(self.rng.uniform(0.9, 1.1))
+        v = self.V_NOMINAL * self.style.speed * speed * jitter
+        w = self.W_NOMINAL * self.style.speed * speed * jitter
+        T = duration if duration is not None else 0.3 + max(dist / v, ang / w)
+        if stop and T > 1.0 and self.rng.random() < self.style.stop_prob:
+            s_stop = float(self.rng.uniform(0.35, 0.65))
+            mid_q = tf.slerp([0.0, 1.0], np.stack([start[3:], goal[3:]]), [s_stop])[0]
+            mid = np.concatenate([start[:3] + s_stop * (goal[:3] - start[:3]), mid_q])
+            self._min_jerk(start, mid, T * s_stop + 0.1, frame, control, force, False)
+            self._hold(float(self.rng.uniform(0.15, 0.35)), frame, control, force)
+            self._min_jerk(mid, goal, T * (1 - s_stop) + 0.1, frame, control, force, False)
+        else:
+            self._min_jerk(start, goal, T, frame, control, force, bend)
+        if pause:
+            self._hold(float(self.rng.uniform(*self.style.pause)), frame, control, force)
+
+    def _min_jerk(self, start: np.ndarray, goal: np.ndarray, T: float, frame: str,
+                  control: tuple[str, ...], force: np.ndarray | None, bend: bool) -> None:
+        n = max(1, round(T / self.task.dt))
+        tau = np.arange(1, n + 1) / n
+        s, ds = min_jerk(tau)
+        delta = goal[:3] - start[:3]
+        side = np.zeros(3)
+        if bend and np.linalg.norm(delta) > 0.05:
+            perp = np.cross(delta, self.rng.standard_normal(3))
+            perp /= max(np.linalg.norm(perp), 1e-9)
+            side = perp * self.style.bend * np.linalg.norm(delta) * self.rng.uniform(-1, 1)
+        quats = tf.slerp([0.0, 1.0], np.stack([start[3:], goal[3:]]), s)
+        rotvec = (tf.as_rotation(start).inv() * tf.as_rotation(goal)).as_rotvec()
+        omega_dir = tf.as_rotation(start).apply(rotvec)
+        for i in range(n):
+            p = start[:3] + s[i] * delta + side * np.sin(np.pi * s[i])
+            v = (delta + side * np.pi * np.cos(np.pi * s[i])) * ds[i] / T
+            wv = omega_dir * ds[i] / T
+            pose = np.concatenate([p + self._noise_step(), quats[i]])
+            self._command(pose, np.concatenate([v, wv]), frame, tuple(control), force)
+        self.pose = goal.copy()
+
+    def _hold(self, duration: float, frame: str, control: tuple[str, ...],
+              force: np.ndarray | None) -> None:
+        for _ in range(max(1, round(duration / self.task.dt))):
+            pose = self.pose.copy()
+            pose[:3] += self._noise_step()
+            self._command(pose, np.zeros(6), frame, tuple(control), force)
+
+    def grip(self, label: str, opening: float, *, frame: str = "world", force: float = 20.0,
+             duration: float = 0.5) -> None:
+        """Open or close the gripper to ``opening`` (finger force limit ``force``, N)."""
+        self._segment(label, frame, POSITION3)
+        self.opening, self.grip_force = float(opening), float(force)
+        self._hold(duration, frame, POSITION3, None)
+
+    def wait(self, duration: float, label: str | None = None, frame: str = "world",
+             control: tuple[str, ...] = POSITION3, force: np.ndarray | None = None) -> None:
+        """Hold still (``label`` None: as part of the current segment)."""
+        if label is not None:
+            self._segment(label, frame, tuple(control))
+        elif self._open is not None:
+            frame, control = self._open[1], self._open[2]
+        self._hold(duration, frame, tuple(control), force)
+
+    def finish(self) -> Demonstration:
+        """Close the last segment and build the demonstration."""
+        n = len(self._rows)
+        if self._open is not None and n > self._open[3]:
+            lab, fr, ctl, start = self._open
+            self._segments.append(Segment(start, n, lab, fr, ctl, arm=self.arm))
+        self._open = None
+        keys = list(self._rows[0])
+        channels = {k: np.stack([r[k] for r in self._rows]) for k in keys}
+        t = np.arange(n) / self.record_hz
+        frames = list(self.task.extra_frames().values())
+        return Demonstration.from_arrays(
+            t, channels, task=self.task.name, seed=self.seed, source="teacher",
+            annotations={TRUTH: list(self._segments)}, frames=frames,
+            layout=_jsonable(self.task.layout), record_hz=self.record_hz,
+            success=bool(self.task.success()))
+
+
+def _jsonable(x: object) -> object:
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, np.generic):
+        return x.item()
+    return x
+
+
+def teach(task: Task | str, seed: int, record_hz: float = 100.0) -> tuple[Demonstration, bool]:
+    """One teacher demonstration of ``task`` for ``seed``: ``(demo, succeeded)``."""
+    if isinstance(task, str):
+        from lfdkit.sim.tasks import make_task
+
+        task = make_task(task)
+    teacher = Teacher(task, seed, record_hz)
+    teacher.start()
+    task.demonstrate(teacher)
+    teacher.wait(0.3)
+    demo = teacher.finish()
+    return demo, bool(demo.meta["success"])
