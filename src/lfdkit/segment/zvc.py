@@ -57,9 +57,12 @@ def angular_velocity(t: np.ndarray, quats: np.ndarray) -> np.ndarray:
 
 
 def entity_signals(demo: Demonstration, arm: str, *, hann_seconds: float = 0.5,
-                   force_scale: float = 1 / 40, torque_scale: float = 1 / 4
-                   ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Per entity ``(signal (T, d), velocity (T, d))``, preprocessed as in the module docstring."""
+                   force_scale: float = 1 / 40, torque_scale: float = 1 / 4,
+                   velocity_seconds: float = 0.1
+                   ) -> tuple[dict[str, tuple[np.ndarray, np.ndarray]], np.ndarray]:
+    """Per entity ``(signal (T, d), velocity (T, d))``, preprocessed as in the module docstring,
+    and the smoothed wrench ``(T, 6)``. Velocities are taken after a Hann window of
+    ``velocity_seconds`` so that sensor noise during a rest does not look like motion."""
     t = demo.t
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
     window = int(round(hann_seconds / dt))
@@ -68,15 +71,20 @@ def entity_signals(demo: Demonstration, arm: str, *, hann_seconds: float = 0.5,
     wrench = np.zeros((len(t), 6)) if wrench is None else hann_smooth(wrench, window)
     out = {}
     pos = np.concatenate([pose[:, :3], force_scale * wrench[:, :3]], axis=1)
-    out["position"] = (pos, np.gradient(pos, t, axis=0) if len(t) > 1 else np.zeros_like(pos))
+    smooth = max(3, int(round(velocity_seconds / dt)))
+
+    def vel(x: np.ndarray) -> np.ndarray:
+        return np.gradient(hann_smooth(x, smooth), t, axis=0) if len(t) > 1 else np.zeros_like(x)
+
+    out["position"] = (pos, vel(pos))
     rotvec = Rotation.from_quat(tf.quat_continuity(pose[:, 3:7]), scalar_first=True).as_rotvec()
     ori = np.concatenate([rotvec, torque_scale * wrench[:, 3:6]], axis=1)
     wv = angular_velocity(t, pose[:, 3:7])
-    tv = np.gradient(ori[:, 3:], t, axis=0) if len(t) > 1 else np.zeros((len(t), 3))
+    tv = vel(ori[:, 3:])
     out["orientation"] = (ori, np.concatenate([wv, tv], axis=1))
     grip = demo.channels.get(f"gripper/{arm}")
     if grip is not None:
-        out["hand"] = (grip, np.gradient(grip, t, axis=0) if len(t) > 1 else np.zeros_like(grip))
+        out["hand"] = (grip, vel(grip))
     return out, wrench
 
 

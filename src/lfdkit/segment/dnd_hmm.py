@@ -1,0 +1,365 @@
+"""An HMM over segments with DND-mixture emissions across task spaces (Manschitz et al. 2020,
+Sec. 2.2-2.3), with BIC model selection and movement-primitive extraction.
+
+Each demonstration is first cut by :class:`lfdkit.segment.zvc.ZVC`; the HMM's observations are
+its segments, in order. State ``k`` emits a segment ``i`` by a mixture over the candidate
+frames ``f`` (the task spaces) of Directional Normal Distributions::
+
+    log p(seg_i | k) = logsumexp_f [log pi_kf + sum_{j in seg_i} log DND(x_ij^f, v_ij^f; th_kf)]
+
+where ``x_ij^f`` is the entity's signal in frame ``f`` at ``m`` points evenly spread over the
+segment (position and force / 40 for the position entity, the gripper for the hand). Baum-Welch
+runs in log space over all demos (a list of variable-length segment sequences). The M-step fits
+each ``DND_kf`` to *all* of state ``k``'s segments (weights ``gamma_ik``) and sets the frame
+weights ``pi_kf`` to the state's mean frame posterior ``rho_ikf``. Fitting a component only to
+the segments its frame explains best (weights ``gamma_ik * rho_ikf``) would let one state hold
+several primitives, one per frame, and BIC could no longer count primitives; with shared
+weights a state is one primitive whose frame is uncertain, which is the paper's reading. The
+number of states is chosen by BIC over ``k_range``::
+
+    BIC(K) = -2 log L + n_params(K) log(n_points)
+
+MP extraction (Sec. 2.3): a state's frame is its largest mixture weight (the weight is the
+confidence), its target the mean of that DND, and each axis is force-controlled when the target
+force exceeds ``force_threshold`` (2.5 N) while the assigned segments' mean speed along that
+axis is below ``velocity_threshold`` (1e-3 m/s); otherwise position-controlled.
+
+The orientation entity uses the same machinery with rotations relative to each frame, fitted
+with the Euclidean DND on rotation vectors (a first-order stand-in for the 9-vector model of
+:class:`~lfdkit.segment.dnd.DirectionalNormalRotation`, which is used for the targets).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+from scipy.special import logsumexp
+from sklearn.cluster import KMeans
+
+from lfdkit.data.demonstration import Demonstration
+from lfdkit.data.segment import Segment
+from lfdkit.data.taskspace import project
+from lfdkit.errors import LfdkitError
+from lfdkit.segment.base import Segmenter, register_segmenter
+from lfdkit.segment.dnd import DirectionalNormal
+from lfdkit.segment.zvc import ZVC, angular_velocity, hann_smooth
+
+__all__ = ["DNDHMM", "forward_backward"]
+
+
+def forward_backward(log_start: np.ndarray, log_trans: np.ndarray, log_emit: np.ndarray
+                     ) -> tuple[float, np.ndarray, np.ndarray]:
+    """Log-space forward-backward for one sequence.
+
+    Parameters: ``log_start (K,)``, ``log_trans (K, K)``, ``log_emit (n, K)``.
+    Returns the log-likelihood, the state posteriors ``(n, K)`` and the expected transition
+    counts ``(K, K)``.
+    """
+    n, k = log_emit.shape
+    alpha = np.empty((n, k))
+    alpha[0] = log_start + log_emit[0]
+    for i in range(1, n):
+        alpha[i] = logsumexp(alpha[i - 1][:, None] + log_trans, axis=0) + log_emit[i]
+    ll = float(logsumexp(alpha[-1]))
+    beta = np.zeros((n, k))
+    for i in range(n - 2, -1, -1):
+        beta[i] = logsumexp(log_trans + log_emit[i + 1] + beta[i + 1], axis=1)
+    gamma = np.exp(alpha + beta - ll)
+    xi = np.zeros((k, k))
+    for i in range(n - 1):
+        xi += np.exp(alpha[i][:, None] + log_trans + log_emit[i + 1] + beta[i + 1] - ll)
+    return ll, gamma, xi
+
+
+def viterbi(log_start: np.ndarray, log_trans: np.ndarray, log_emit: np.ndarray) -> np.ndarray:
+    """Most likely state sequence ``(n,)``."""
+    n, k = log_emit.shape
+    delta = log_start + log_emit[0]
+    back = np.zeros((n, k), dtype=int)
+    for i in range(1, n):
+        scores = delta[:, None] + log_trans
+        back[i] = np.argmax(scores, axis=0)
+        delta = scores[back[i], np.arange(k)] + log_emit[i]
+    path = np.empty(n, dtype=int)
+    path[-1] = int(np.argmax(delta))
+    for i in range(n - 1, 0, -1):
+        path[i - 1] = back[i, path[i]]
+    return path
+
+
+@dataclass
+class _Obs:
+    """One segment's points in every frame: ``x[f] (m, d)``, ``v[f] (m, d)``."""
+
+    demo: int
+    start: int
+    end: int
+    x: list[np.ndarray]
+    v: list[np.ndarray]
+    speed: np.ndarray  # (m, d) absolute velocity per axis in the first frame's units
+
+
+@register_segmenter("dnd")
+class DNDHMM(Segmenter):
+    """HMM over ZVC segments with DND-mixture emissions over frames (module docstring).
+
+    Parameters
+    ----------
+    entity : "position", "orientation" or "hand".
+    arm : the arm (default: the demos' first arm).
+    n_states : an int, or "auto" for BIC over ``k_range``.
+    k_range : (lowest, highest) K tried when ``n_states="auto"``.
+    frames : candidate frames (default: every frame of the first demo; the hand uses "world").
+    points_per_segment : ``m``, points per segment in the emission.
+    n_restarts, max_iter, tol : Baum-Welch restarts (best kept), iterations, tolerance.
+    force_scale : force multiplier in the position signal (1/40: 4 N ~ 10 cm).
+    force_threshold, velocity_threshold : MP extraction (N, m/s).
+    zvc_params : keyword parameters of the :class:`~lfdkit.segment.zvc.ZVC` pre-segmentation.
+    random_state : seed of the initialisation.
+    """
+
+    def __init__(self, *, entity: str = "position", arm: str | None = None,
+                 n_states: int | str = "auto", k_range: tuple[int, int] = (1, 15),
+                 frames: Sequence[str] | None = None, points_per_segment: int = 25,
+                 n_restarts: int = 4, max_iter: int = 60, tol: float = 1e-4,
+                 force_scale: float = 1 / 40, force_threshold: float = 2.5,
+                 velocity_threshold: float = 1e-3, zvc_params: dict | None = None,
+                 random_state: int | None = 0) -> None:
+        self.entity = entity
+        self.arm = arm
+        self.n_states = n_states
+        self.k_range = k_range
+        self.frames = frames
+        self.points_per_segment = points_per_segment
+        self.n_restarts = n_restarts
+        self.max_iter = max_iter
+        self.tol = tol
+        self.force_scale = force_scale
+        self.force_threshold = force_threshold
+        self.velocity_threshold = velocity_threshold
+        self.zvc_params = zvc_params
+        self.random_state = random_state
+
+    # ------------------------------------------------------------ observations
+    def _signals(self, demo: Demonstration, arm: str, frames: list[str]
+                 ) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        t = demo.t
+        if self.entity == "hand":
+            g = demo.channel(f"gripper/{arm}")
+            return [g], [np.gradient(g, t, axis=0)]
+        ts = project(demo, frames)
+        xs, vs = [], []
+        dt = float(np.median(np.diff(t)))
+        for f in frames:
+            if self.entity == "position":
+                w = ts.wrench.get(arm, {}).get(f)
+                force = np.zeros((len(t), 3)) if w is None else hann_smooth(
+                    w[:, :3], int(round(0.5 / dt)))
+                x = np.concatenate([ts.position[arm][f], self.force_scale * force], axis=1)
+                v = np.gradient(hann_smooth(x, max(3, int(round(0.1 / dt)))), t, axis=0)
+            elif self.entity == "orientation":
+                q = ts.orientation[arm][f]
+                x = Rotation.from_quat(q, scalar_first=True).as_rotvec()
+                v = angular_velocity(t, q)
+            else:
+                raise LfdkitError(f"unknown entity {self.entity!r}; use position, "
+                                  "orientation or hand")
+            xs.append(x)
+            vs.append(v)
+        return xs, vs
+
+    def _observations(self, demos: Sequence[Demonstration]) -> list[list[_Obs]]:
+        zvc = ZVC(entities=(self.entity,), **(self.zvc_params or {})).fit(demos)
+        # below the ZVC's rest threshold a velocity is noise: the DND treats it as rest
+        self.min_speed_ = zvc.thresholds_[self.entity]
+        seqs = []
+        for di, demo in enumerate(demos):
+            xs, vs = self._signals(demo, self.arm_, self.frames_)
+            bounds = zvc.boundaries(demo, self.arm_).get(self.entity, [])
+            edges = [0, *bounds, len(demo)]
+            seq = []
+            speed = np.linalg.norm(vs[0], axis=1)
+            for a, b in zip(edges[:-1], edges[1:], strict=True):
+                # a rest *before* the motion is not at this primitive's attractor: skip it
+                moving = np.flatnonzero(speed[a:b] > zvc.thresholds_[self.entity])
+                first = a + int(moving[0]) if moving.size else a
+                idx = np.unique(np.linspace(first, b - 1, self.points_per_segment).round()
+                                .astype(int))
+                seq.append(_Obs(di, a, b, [x[idx] for x in xs], [v[idx] for v in vs],
+                                np.abs(vs[0][a:b]).mean(axis=0)))
+            seqs.append(seq)
+        return seqs
+
+    # ------------------------------------------------------------------- EM
+    def _emissions(self, obs: list[_Obs], dnds, log_pi) -> tuple[np.ndarray, np.ndarray]:
+        """``log p(seg_i | k)`` ``(n, K)`` and the per-frame terms ``(n, K, F)``."""
+        n, k, f = len(obs), len(dnds), len(self.frames_)
+        per = np.empty((n, k, f))
+        x = [np.concatenate([o.x[j] for o in obs]) for j in range(f)]
+        v = [np.concatenate([o.v[j] for o in obs]) for j in range(f)]
+        owner = np.concatenate([np.full(len(o.x[0]), i) for i, o in enumerate(obs)])
+        for s in range(k):
+            for j in range(f):
+                lp = dnds[s][j].logpdf(x[j], v[j])
+                per[:, s, j] = np.bincount(owner, weights=lp, minlength=n)
+        per += log_pi[None]
+        return logsumexp(per, axis=2), per
+
+    def _fit_k(self, seqs: list[list[_Obs]], k: int, rng: np.random.Generator):
+        flat = [o for s in seqs for o in s]
+        n, f = len(flat), len(self.frames_)
+        # initialise: k-means on segment end points in every frame
+        feats = np.concatenate([np.stack([o.x[j][-1] for o in flat]) for j in range(f)], 1)
+        km = KMeans(n_clusters=min(k, n), n_init=3,
+                    random_state=int(rng.integers(2**31))).fit(feats)
+        resp = np.full((n, k), 1e-3)
+        resp[np.arange(n), km.labels_] = 1.0
+        resp /= resp.sum(1, keepdims=True)
+        rho = np.full((n, k, f), 1.0 / f)
+        start = np.full(k, 1.0 / k)
+        trans = np.full((k, k), 1.0 / k)
+        prev = -np.inf
+        ll = -np.inf
+        for _ in range(self.max_iter):
+            # M-step
+            dnds, log_pi = [], np.empty((k, f))
+            for s in range(k):
+                row = []
+                wk = resp[:, s][:, None] * rho[:, s, :]  # (n, F)
+                mass = wk.sum(0) + 1e-9
+                log_pi[s] = np.log(mass / mass.sum())
+                for j in range(f):
+                    # every frame's DND sees all of the state's segments (weights gamma_ik,
+                    # not gamma_ik * rho_ikf): see the module docstring
+                    w = np.concatenate([np.full(len(o.x[j]), resp[i, s]) for i, o in
+                                        enumerate(flat)])
+                    xs = np.concatenate([o.x[j] for o in flat])
+                    vs = np.concatenate([o.v[j] for o in flat])
+                    if w.sum() < 1e-6:
+                        w = np.ones_like(w)
+                    row.append(DirectionalNormal(max_iter=15, tol=1e-4, reg_covar=1e-4,
+                                                 min_speed=self.min_speed_).fit(xs, vs, w))
+                dnds.append(row)
+            log_start = np.log(start + 1e-12)
+            log_trans = np.log(trans + 1e-12)
+            # E-step
+            log_emit, per = self._emissions(flat, dnds, log_pi)
+            ll, pos = 0.0, 0
+            new_start = np.zeros(k)
+            xi = np.zeros((k, k))
+            for seq in seqs:
+                m = len(seq)
+                lls, g, x = forward_backward(log_start, log_trans, log_emit[pos:pos + m])
+                ll += lls
+                resp[pos:pos + m] = g
+                new_start += g[0]
+                xi += x
+                pos += m
+            rho = np.exp(per - logsumexp(per, axis=2, keepdims=True))
+            start = new_start / new_start.sum()
+            trans = (xi + 1e-6) / (xi + 1e-6).sum(1, keepdims=True)
+            if ll - prev < self.tol * max(1.0, abs(ll)):
+                break
+            prev = ll
+        return {"ll": ll, "dnds": dnds, "log_pi": log_pi, "start": start, "trans": trans}
+
+    def _n_params(self, k: int) -> int:
+        f = len(self.frames_)
+        d = len(self._seqs[0][0].x[0][0])
+        per_dnd = d + d * (d + 1) // 2
+        return (k - 1) + k * (k - 1) + k * (f - 1) + k * f * per_dnd
+
+    def fit(self, demos: Sequence[Demonstration]) -> DNDHMM:
+        demos = list(demos)
+        if not demos:
+            raise LfdkitError("dnd: no demonstrations to fit")
+        self.arm_ = self.arm or demos[0].arms[0]
+        if self.entity == "hand":
+            self.frames_ = ["world"]
+        else:
+            self.frames_ = list(self.frames or demos[0].frame_names())
+        self._seqs = self._observations(demos)
+        n_seg = sum(len(s) for s in self._seqs)
+        n_points = sum(len(o.x[0]) for s in self._seqs for o in s)
+        rng = np.random.default_rng(self.random_state)
+        if self.n_states == "auto":
+            ks = list(range(self.k_range[0], min(self.k_range[1], n_seg) + 1))
+        else:
+            ks = [int(self.n_states)]
+        self.bic_ = {}
+        best = None
+        for k in ks:
+            fits = [self._fit_k(self._seqs, k, rng) for _ in range(self.n_restarts)]
+            fit = max(fits, key=lambda r: r["ll"])
+            bic = -2 * fit["ll"] + self._n_params(k) * np.log(n_points)
+            self.bic_[k] = float(bic)
+            if best is None or bic < best[0]:
+                best = (bic, k, fit)
+        _, self.n_states_, fit = best
+        self.dnds_ = fit["dnds"]
+        self.log_pi_ = fit["log_pi"]
+        self.startprob_ = fit["start"]
+        self.transmat_ = fit["trans"]
+        self.loglik_ = fit["ll"]
+        self._extract(demos)
+        return self
+
+    # ------------------------------------------------------------ decoding
+    def _decode(self, seq: list[_Obs]) -> np.ndarray:
+        log_emit, _ = self._emissions(seq, self.dnds_, self.log_pi_)
+        return viterbi(np.log(self.startprob_ + 1e-12), np.log(self.transmat_ + 1e-12),
+                       log_emit)
+
+    def _extract(self, demos: Sequence[Demonstration]) -> None:
+        """Frame, confidence, target and control per state (Sec. 2.3)."""
+        labels = [self._decode(seq) for seq in self._seqs]
+        self.labels_ = labels
+        self.mps_ = []
+        pi = np.exp(self.log_pi_)
+        for s in range(self.n_states_):
+            j = int(np.argmax(pi[s]))
+            mean = self.dnds_[s][j].mean_.copy()
+            assigned = [o for seq, lab in zip(self._seqs, labels, strict=True)
+                        for o, lab_i in zip(seq, lab, strict=True) if lab_i == s]
+            control: tuple[str, ...] | None = None
+            if self.entity == "position":
+                mean[3:] /= self.force_scale
+                speed = (np.mean([o.speed[:3] for o in assigned], axis=0) if assigned
+                         else np.zeros(3))
+                control = tuple("force" if abs(mean[3 + a]) > self.force_threshold
+                                and speed[a] < self.velocity_threshold else "position"
+                                for a in range(3))
+            self.mps_.append({"label": f"{self.entity[:3]}{s}", "frame": self.frames_[j],
+                              "confidence": float(pi[s, j]), "target": mean.tolist(),
+                              "control": control, "n_segments": len(assigned)})
+
+    def _segments(self, seq: list[_Obs], lab: np.ndarray) -> list[Segment]:
+        out = []
+        for o, s in zip(seq, lab, strict=True):
+            mp = self.mps_[int(s)]
+            out.append(Segment(o.start, o.end, mp["label"], mp["frame"], mp["control"],
+                               self.entity, self.arm_, mp["confidence"], tuple(mp["target"])))
+        return out
+
+    def segment(self, demo: Demonstration) -> list[Segment]:
+        seq = self._observations([demo])[0]
+        return self._segments(seq, self._decode(seq))
+
+    def fit_segment(self, demos):
+        from lfdkit.segment.base import Segmentation
+
+        demos = list(demos)
+        self.fit(demos)
+        names = [d.name or f"demo_{i}" for i, d in enumerate(demos)]
+        segs = [self._segments(seq, lab) for seq, lab in zip(self._seqs, self.labels_,
+                                                                strict=True)]
+        return Segmentation("dnd", names, segs, self.info())
+
+    def info(self) -> dict:
+        return {"entity": self.entity, "arm": self.arm_, "frames": self.frames_,
+                "n_states": int(self.n_states_), "bic": {str(k): v for k, v in
+                                                         self.bic_.items()},
+                "loglik": self.loglik_, "mps": self.mps_}

@@ -1,0 +1,85 @@
+import itertools
+
+import numpy as np
+from scipy.special import logsumexp
+
+from lfdkit.data import Demonstration, Segment
+from lfdkit.data.synthetic import minimum_jerk
+from lfdkit.segment import get_segmenter
+from lfdkit.segment.dnd_hmm import forward_backward, viterbi
+
+OFFSETS = {"a": np.array([0.0, 0.0, 0.05]), "b": np.array([0.05, 0.0, 0.0]),
+           "c": np.array([0.0, -0.05, 0.02])}
+
+
+def three_object_demo(seed, hz=50.0):
+    """Reach a, then b, then c (each at a fixed offset in its object's frame), pausing between."""
+    rng = np.random.default_rng(seed)
+    objs = {k: np.r_[rng.uniform(-0.4, 0.4, 2), 0.0] for k in "abc"}
+    pos = [np.r_[0.0, 0.0, 0.4] + rng.normal(0, 0.03, 3)]
+    pieces, truth, start = [], [], 0
+    for k in "abc":
+        goal = objs[k] + OFFSETS[k]
+        n = int(hz * rng.uniform(0.8, 1.2))
+        frac = 0.85 if (seed + ord(k)) % 3 == 0 else 1.0  # some motions stop short
+        move = minimum_jerk(pos[-1], pos[-1] + frac * (goal - pos[-1]), n)
+        rest = np.tile(move[-1], (int(0.3 * hz), 1))
+        pieces += [move, rest]
+        truth.append(Segment(start, start + len(move) + len(rest), f"reach {k}", k))
+        start += len(move) + len(rest)
+        pos.append(move[-1])
+    p = np.concatenate(pieces) + rng.normal(0, 1e-4, (start, 3))
+    n = len(p)
+    ch = {"ee_pose/right": np.c_[p, np.tile([1.0, 0, 0, 0], (n, 1))],
+          "gripper/right": np.ones(n)}
+    for k, o in objs.items():
+        ch[f"objects/{k}"] = np.tile(np.r_[o, 1.0, 0, 0, 0], (n, 1))
+    return Demonstration.from_arrays(np.arange(n) / hz, ch, annotations=[*truth],
+                                     name=f"demo_{seed}")
+
+
+def test_forward_backward_matches_brute_force():
+    rng = np.random.default_rng(0)
+    k, n = 3, 4
+    start = rng.dirichlet(np.ones(k))
+    trans = rng.dirichlet(np.ones(k), size=k)
+    emit = rng.normal(size=(n, k))
+    paths = list(itertools.product(range(k), repeat=n))
+    scores = []
+    for p in paths:
+        s = np.log(start[p[0]]) + emit[0, p[0]]
+        for i in range(1, n):
+            s += np.log(trans[p[i - 1], p[i]]) + emit[i, p[i]]
+        scores.append(s)
+    scores = np.array(scores)
+    ll, gamma, xi = forward_backward(np.log(start), np.log(trans), emit)
+    assert np.isclose(ll, logsumexp(scores))
+    post = np.exp(scores - logsumexp(scores))
+    for i in range(n):
+        for s in range(k):
+            assert np.isclose(gamma[i, s], post[[p[i] == s for p in paths]].sum())
+    assert np.isclose(xi.sum(), n - 1)
+    assert tuple(viterbi(np.log(start), np.log(trans), emit)) == paths[int(np.argmax(scores))]
+
+
+def test_recovers_three_primitives_in_their_frames():
+    demos = [three_object_demo(s) for s in range(5)]
+    hmm = get_segmenter("dnd", k_range=(1, 4), n_restarts=3, random_state=0)
+    seg = hmm.fit_segment(demos)
+    bic = hmm.bic_
+    assert hmm.n_states_ == 3, bic
+    assert min(bic, key=bic.get) == 3
+    frames = sorted(mp["frame"] for mp in hmm.mps_)
+    assert frames == ["a", "b", "c"]
+    for mp in hmm.mps_:
+        assert mp["confidence"] > 0.9
+        assert np.allclose(mp["target"][:3], OFFSETS[mp["frame"]], atol=0.02)
+        assert mp["control"] == ("position",) * 3
+    # every demo decodes to reach a, b, c in order
+    for d, segs in zip(demos, seg.segments, strict=True):
+        assert [s.frame for s in segs] == ["a", "b", "c"]
+        for s, g in zip(segs, d.truth, strict=True):
+            assert abs(s.start - g.start) <= 5
+    # and a new demo is segmented the same way
+    new = three_object_demo(11)
+    assert [s.frame for s in hmm.segment(new)] == ["a", "b", "c"]
