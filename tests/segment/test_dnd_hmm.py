@@ -83,3 +83,48 @@ def test_recovers_three_primitives_in_their_frames():
     # and a new demo is segmented the same way
     new = three_object_demo(11)
     assert [s.frame for s in hmm.segment(new)] == ["a", "b", "c"]
+
+
+def press_demo(seed, hz=50.0):
+    """Move above a plate, then press on it with ~10 N without moving: a force MP along z."""
+    rng = np.random.default_rng(seed)
+    plate = np.r_[rng.uniform(-0.3, 0.3, 2), 0.0]
+    start = np.r_[0.0, 0.0, 0.4] + rng.normal(0, 0.03, 3)
+    above = plate + [0.0, 0.0, 0.02]
+    move = minimum_jerk(start, above, int(hz))
+    hold = np.tile(above, (int(1.5 * hz), 1))
+    p = np.concatenate([move, hold]) + rng.normal(0, 1e-5, (len(move) + len(hold), 3))
+    n = len(p)
+    wrench = np.zeros((n, 6))
+    ramp = np.clip((np.arange(n) - len(move)) / (0.3 * hz), 0, 1)
+    wrench[:, 2] = -10.0 * ramp  # the plate pushes back up on the hand: F_z = -10 N world
+    ch = {"ee_pose/right": np.c_[p, np.tile([1.0, 0, 0, 0], (n, 1))], "wrench/right": wrench,
+          "objects/plate": np.tile(np.r_[plate, 1.0, 0, 0, 0], (n, 1))}
+    return Demonstration.from_arrays(np.arange(n) / hz, ch, name=f"press_{seed}")
+
+
+def test_force_axis_is_force_controlled():
+    demos = [press_demo(s) for s in range(4)]
+    hmm = get_segmenter("dnd", n_states=2, n_restarts=2, random_state=0).fit(demos)
+    press = min(hmm.mps_, key=lambda mp: mp["target"][5])  # most negative z force
+    assert press["frame"] == "plate"
+    assert press["control"] == ("position", "position", "force")
+    assert press["target"][5] < -5.0
+    other = [mp for mp in hmm.mps_ if mp is not press][0]
+    assert other["control"] == ("position",) * 3
+
+
+def test_segmentation_round_trips_and_is_written_beside_the_truth(tmp_path):
+    from lfdkit.data import DemoStore
+    from lfdkit.segment import Segmentation
+
+    store = DemoStore(tmp_path / "d.h5")
+    store.extend([three_object_demo(s) for s in range(4)])
+    demos = list(store)
+    seg = get_segmenter("dnd", n_states=3, n_restarts=2).fit_segment(demos)
+    seg.save(tmp_path / "seg.json")
+    back = Segmentation.load(tmp_path / "seg.json")
+    assert back.segments == seg.segments and back.info["n_states"] == 3
+    back.write_to(store)
+    d = store.read(2)
+    assert d.annotations["dnd"] == seg.segments[2] and len(d.truth) == 3

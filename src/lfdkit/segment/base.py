@@ -61,6 +61,13 @@ class Segmentation:
                 seen.setdefault(s.label, None)
         return list(seen)
 
+    def write_to(self, store: Any, name: str | None = None) -> None:
+        """Store each demo's segments in ``store`` (a :class:`~lfdkit.data.DemoStore`) as the
+        annotation set ``name`` (default: the method), each demo atomically; the ground truth
+        is never overwritten."""
+        for demo, segs in zip(self.demos, self.segments, strict=True):
+            store.write_annotations(demo, name or self.method, segs)
+
     def to_dict(self) -> dict[str, Any]:
         return {"lfdkit_segmentation": SEGMENTATION_SCHEMA, "method": self.method,
                 "demos": list(self.demos),
