@@ -1,0 +1,204 @@
+"""Split-merge moves of the BP-AR-HMM (after Hughes, Fox & Sudderth 2012, Sec. 3).
+
+The move acts on the features ``F`` and the state sequences ``z`` with the AR parameters and the
+transition weights integrated out; the sampler redraws both from their full conditionals right
+after, so the combination is a valid partially collapsed Gibbs scheme. The target is
+
+    p(y | z) p(z | F) p(F):
+    p(y | z)  = prod_k  MNIW marginal likelihood of the frames in mode k   (:mod:`.mniw`)
+    p(z | F)  = prod_i  1/|f_i| prod_{j in f_i} Dirichlet-multinomial(n^(i)_j. ; gamma + kappa [j=k])
+    p(F)      = alpha^K exp(-alpha H_N) prod_k (N - m_k)! (m_k - 1)! / N!   (unordered features)
+
+Items are the *runs* (maximal constant stretches of ``z``). Two runs are picked uniformly (the
+anchors). If they share a mode ``m``, propose a split: anchor 1 keeps ``m`` (becoming ``a``), anchor
+2 starts ``b``, and the other runs of ``m`` (in a fixed order) join ``a`` or ``b`` with probability
+proportional to their predictive likelihood under each (sequential allocation, Dahl 2005); a demo
+keeps ``a`` / ``b`` active exactly when it uses them, and a demo with ``m`` active but unused gets
+one of {a}, {b}, {a, b} uniformly. Otherwise propose merging the anchors' modes ``a`` and ``b``;
+the merge is only proposed from states a split can produce (no run of ``a`` next to a run of
+``b``; features consistent with the rule above), so that each move has its reverse. Acceptance is
+``min(1, p(s') q(s | s') / (p(s) q(s' | s)))``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.special import gammaln
+
+__all__ = ["log_ibp", "log_z_given_f", "split_merge"]
+
+
+def log_ibp(F: np.ndarray, alpha: float) -> float:
+    """``log p(F)`` of an IBP with mass ``alpha`` over unordered features, ``F (N, K)`` bool."""
+    N, K = F.shape
+    m = F.sum(axis=0)
+    H = float(np.sum(1.0 / np.arange(1, N + 1)))
+    return float(K * math.log(alpha) - alpha * H
+                 + np.sum(gammaln(N - m + 1) + gammaln(m) - gammaln(N + 1)))
+
+
+def log_z_given_f(z: np.ndarray, act: np.ndarray, gamma: float, kappa: float) -> float:
+    """``log p(z | f)`` of one demo, the transition weights integrated out (module docstring)."""
+    Ka = len(act)
+    pos = np.full(int(max(act.max(), z.max())) + 1, -1)
+    pos[act] = np.arange(Ka)
+    out = -math.log(Ka)
+    if len(z) < 2:
+        return out
+    cnt = np.zeros((Ka, Ka))
+    np.add.at(cnt, (pos[z[:-1]], pos[z[1:]]), 1.0)
+    conc = np.full((Ka, Ka), gamma)
+    conc[np.diag_indices(Ka)] += kappa
+    out += float(np.sum(gammaln(conc.sum(axis=1)) - gammaln(conc.sum(axis=1) + cnt.sum(axis=1))))
+    out += float(np.sum(gammaln(conc + cnt) - gammaln(conc)))
+    return out
+
+
+def _runs(z: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """All runs: demo, start, end (exclusive), mode."""
+    demo, start, end, mode = [], [], [], []
+    for i, zi in enumerate(z):
+        cut = np.flatnonzero(zi[1:] != zi[:-1]) + 1
+        s = np.concatenate([[0], cut])
+        e = np.concatenate([cut, [len(zi)]])
+        demo.append(np.full(len(s), i))
+        start.append(s)
+        end.append(e)
+        mode.append(zi[s])
+    return (np.concatenate(demo), np.concatenate(start), np.concatenate(end),
+            np.concatenate(mode))
+
+
+def split_merge(ch) -> int:
+    """One split-merge proposal on the chain ``ch`` (a ``sampler._Chain``); returns 1 when
+    accepted (``ch.z`` and ``ch.F`` changed; ``ch.A``, ``ch.C`` hold placeholders to redraw)."""
+    rng = ch.rng
+    prior = ch.data.prior
+    off = ch.off
+    rd, rs, re, rm = _runs(ch.z)
+    R = len(rd)
+    if R < 2:
+        return 0
+    r1, r2 = rng.choice(R, size=2, replace=False)
+    Dall = ch.Dall
+
+    def ss_of(idx: np.ndarray) -> tuple[np.ndarray, int]:
+        tot = np.zeros((Dall.shape[1], Dall.shape[1]))
+        n = 0
+        for r in idx:
+            blk = Dall[off[rd[r]] + rs[r]:off[rd[r]] + re[r]]
+            tot += blk.T @ blk
+            n += len(blk)
+        return tot, n
+
+    def ml(ss: tuple[np.ndarray, int]) -> float:
+        return prior.log_marginal_fast(ss[0], ss[1])
+
+    g, kp = ch.gamma, ch.kappa
+    split = rm[r1] == rm[r2]
+    F = ch.F
+    K = F.shape[1]
+    if split:
+        m = int(rm[r1])
+        others = [r for r in np.flatnonzero(rm == m) if r != r1 and r != r2]
+        ssa, ssb = ss_of([r1]), ss_of([r2])
+        in_a = {r1}
+        lq = 0.0
+        for r in others:
+            ssr = ss_of([r])
+            la = ml((ssa[0] + ssr[0], ssa[1] + ssr[1])) - ml(ssa)
+            lb = ml((ssb[0] + ssr[0], ssb[1] + ssr[1])) - ml(ssb)
+            pa = 1.0 / (1.0 + math.exp(min(700.0, lb - la)))
+            if rng.random() < pa:
+                in_a.add(r)
+                ssa = (ssa[0] + ssr[0], ssa[1] + ssr[1])
+                lq += math.log(max(pa, 1e-300))
+            else:
+                ssb = (ssb[0] + ssr[0], ssb[1] + ssr[1])
+                lq += math.log(max(1.0 - pa, 1e-300))
+        ssm = (ssa[0] + ssb[0], ssa[1] + ssb[1])
+        b = K
+        z_new = [zi.copy() for zi in ch.z]
+        for r in [r2, *others]:
+            if r not in in_a:
+                z_new[rd[r]][rs[r]:re[r]] = b
+        F_new = np.concatenate([F, np.zeros((ch.N, 1), dtype=bool)], axis=1)
+        for i in np.flatnonzero(F[:, m]):
+            ua, ub = bool(np.any(z_new[i] == m)), bool(np.any(z_new[i] == b))
+            if not (ua or ub):
+                c = int(rng.integers(3))
+                ua, ub = c != 1, c != 0
+                lq += -math.log(3.0)
+            F_new[i, m], F_new[i, b] = ua, ub
+        demos = np.flatnonzero(F[:, m])
+        lr = (ml(ssa) + ml(ssb) - ml(ssm) + log_ibp(F_new, ch.alpha) - log_ibp(F, ch.alpha)
+              + sum(log_z_given_f(z_new[i], np.flatnonzero(F_new[i]), g, kp)
+                    - log_z_given_f(ch.z[i], np.flatnonzero(F[i]), g, kp) for i in demos)
+              - lq)
+        ch.acc["split"][1] += 1
+        if math.log(rng.random()) < lr:
+            ch.acc["split"][0] += 1
+            ch.z = z_new
+            ch.F = F_new
+            ch.A = np.concatenate([ch.A, ch.A[m:m + 1]], axis=0)
+            ch.C = np.concatenate([ch.C, ch.C[m:m + 1]], axis=0)
+            for i in range(ch.N):
+                ch.eta[i] = ch._extend_eta(ch.eta[i])
+            ch.L = np.concatenate([ch.L, ch.L[:, m:m + 1]], axis=1)
+            return 1
+        return 0
+    # merge
+    a, b = int(rm[r1]), int(rm[r2])
+    # no run of a directly followed by a run of b (or vice versa) within a demo
+    nxt = np.append(rd[1:] == rd[:-1], False)
+    pairs = nxt & (((rm == a) & (np.roll(rm, -1) == b)) | ((rm == b) & (np.roll(rm, -1) == a)))
+    if np.any(pairs):
+        return 0
+    ua = np.array([np.any(zi == a) for zi in ch.z])
+    ub = np.array([np.any(zi == b) for zi in ch.z])
+    used = ua | ub
+    if np.any(used & ((F[:, a] != ua) | (F[:, b] != ub))):
+        return 0
+    fm = F[:, a] | F[:, b]
+    lq = -math.log(3.0) * int(np.sum(fm & ~used))
+    # the reverse split's allocation, anchors r1 -> a, r2 -> b, others in the fixed order
+    others = [r for r in np.flatnonzero((rm == a) | (rm == b)) if r != r1 and r != r2]
+    ssa, ssb = ss_of([r1]), ss_of([r2])
+    for r in others:
+        ssr = ss_of([r])
+        la = ml((ssa[0] + ssr[0], ssa[1] + ssr[1])) - ml(ssa)
+        lb = ml((ssb[0] + ssr[0], ssb[1] + ssr[1])) - ml(ssb)
+        pa = 1.0 / (1.0 + math.exp(min(700.0, lb - la)))
+        if rm[r] == a:
+            ssa = (ssa[0] + ssr[0], ssa[1] + ssr[1])
+            lq += math.log(max(pa, 1e-300))
+        else:
+            ssb = (ssb[0] + ssr[0], ssb[1] + ssr[1])
+            lq += math.log(max(1.0 - pa, 1e-300))
+    ssm = (ssa[0] + ssb[0], ssa[1] + ssb[1])
+    z_new = []
+    for zi in ch.z:
+        zn = zi.copy()
+        zn[zn == b] = a
+        zn[zn > b] -= 1
+        z_new.append(zn)
+    F_new = F.copy()
+    F_new[:, a] = fm
+    F_new = np.delete(F_new, b, axis=1)
+    demos = np.flatnonzero(fm)
+    lr = (ml(ssm) - ml(ssa) - ml(ssb) + log_ibp(F_new, ch.alpha) - log_ibp(F, ch.alpha)
+          + sum(log_z_given_f(z_new[i], np.flatnonzero(F_new[i]), g, kp)
+                - log_z_given_f(ch.z[i], np.flatnonzero(F[i]), g, kp) for i in demos)
+          + lq)
+    ch.acc["merge"][1] += 1
+    if math.log(rng.random()) < lr:
+        ch.acc["merge"][0] += 1
+        ch.F = F.copy()
+        ch.F[:, a] = fm
+        for zi in ch.z:
+            zi[zi == b] = a
+        ch._remove_feature(b)
+        return 1
+    return 0
