@@ -46,6 +46,7 @@ class CartesianDMP:
     -------------------------------
     position_ : the position :class:`DMP`.
     orientation_ : the :class:`QuaternionDMP`.
+    start_, goal_ : the demonstration's first and last pose ``(7,)``; tau_ its duration.
     start, goal : poses ``(7,)``, settable any time; ``tau`` the shared duration.
     """
 
@@ -81,6 +82,24 @@ class CartesianDMP:
         return self
 
     # -- shared state -----------------------------------------------------------------------
+    @property
+    def tau_(self) -> float:
+        """The demonstration's duration in seconds."""
+        self._check_fitted()
+        return self.position_.tau_
+
+    @property
+    def start_(self) -> np.ndarray:
+        """The demonstration's first pose ``(7,)``."""
+        self._check_fitted()
+        return np.concatenate([self.position_.start_, self.orientation_.start_])
+
+    @property
+    def goal_(self) -> np.ndarray:
+        """The demonstration's last pose ``(7,)``."""
+        self._check_fitted()
+        return np.concatenate([self.position_.goal_, self.orientation_.goal_])
+
     @property
     def tau(self) -> float:
         self._check_fitted()
