@@ -45,7 +45,7 @@ from lfdkit.data.taskspace import project
 from lfdkit.errors import LfdkitError
 from lfdkit.segment.base import Segmenter, register_segmenter
 from lfdkit.segment.dnd import DirectionalNormal
-from lfdkit.segment.zvc import ZVC, angular_velocity, hann_smooth
+from lfdkit.segment.zvc import ZVC, angular_velocity, hann_smooth, tare_wrench
 
 __all__ = ["DNDHMM", "forward_backward"]
 
@@ -150,7 +150,7 @@ class DNDHMM(Segmenter):
         if self.entity == "hand":
             g = demo.channel(f"gripper/{arm}")
             return [g], [np.gradient(g, t, axis=0)]
-        ts = project(demo, frames)
+        ts = project(tare_wrench(demo), frames)
         xs, vs = [], []
         dt = float(np.median(np.diff(t)))
         for f in frames:

@@ -3,17 +3,19 @@
 Per controlled entity of each arm:
 
 - ``position``: the end-effector position (m) together with the wrist force scaled by
-  ``force_scale`` (1/40: 4 N count like 10 cm), world frame;
+  ``force_scale`` (1/40: 4 N count like 10 cm), world frame, the wrench tared on the first
+  0.2 s (:func:`tare_wrench`: the sensor's free-air reading is the hand's weight);
 - ``orientation``: the end-effector rotation (rad) together with the wrist torque scaled by
   ``torque_scale``;
 - ``hand``: the gripper opening.
 
 The wrench is smoothed first with a Hann window of ``hann_seconds`` (the paper's 100 samples at
 200 Hz, i.e. 0.5 s, scaled to the data's rate). At a *zero-velocity crossing* the entity comes
-to rest (speed below ``speed_threshold``) and starts a new motion; the boundary is put where the
-new motion starts, so that a segment is one motion and the rest after it. A *contact change*
-is where the smoothed force magnitude crosses ``contact_threshold``. Each is a boundary;
-segments shorter than ``min_seconds`` are merged into their neighbour.
+to rest (the speed of its motion, not of its force, below ``speed_threshold``) and starts a new
+motion; the boundary is put where the new motion starts, so that a segment is one motion and the
+rest after it. A *contact change* is where the smoothed force magnitude crosses
+``contact_threshold``. Each is a boundary; segments shorter than ``min_seconds`` are merged into
+their neighbour.
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ from lfdkit.data.demonstration import Demonstration
 from lfdkit.data.segment import Segment
 from lfdkit.segment.base import Segmenter, register_segmenter
 
-__all__ = ["ZVC", "angular_velocity", "entity_signals", "hann_smooth"]
+__all__ = ["ZVC", "angular_velocity", "entity_signals", "hann_smooth", "tare_wrench"]
 
 
 def hann_smooth(x: np.ndarray, window: int) -> np.ndarray:
@@ -56,6 +58,22 @@ def angular_velocity(t: np.ndarray, quats: np.ndarray) -> np.ndarray:
     return w
 
 
+def tare_wrench(demo: Demonstration, seconds: float = 0.2) -> Demonstration:
+    """A copy of ``demo`` whose wrenches are relative to their mean over the first ``seconds``.
+
+    A wrist sensor reads the hand's own weight in free air; a person tares it before
+    demonstrating. Demos start at rest in free air, so their first samples are that offset.
+    """
+    out = demo.copy()
+    if len(demo) == 0:
+        return out
+    n0 = max(1, int(np.searchsorted(demo.t, demo.t[0] + seconds)))
+    for name, w in out.channels.items():
+        if name.startswith("wrench/"):
+            out.channels[name] = w - w[:n0].mean(axis=0)
+    return out
+
+
 def entity_signals(demo: Demonstration, arm: str, *, hann_seconds: float = 0.5,
                    force_scale: float = 1 / 40, torque_scale: float = 1 / 4,
                    velocity_seconds: float = 0.1
@@ -67,7 +85,7 @@ def entity_signals(demo: Demonstration, arm: str, *, hann_seconds: float = 0.5,
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
     window = int(round(hann_seconds / dt))
     pose = demo.ee_pose(arm)
-    wrench = demo.channels.get(f"wrench/{arm}")
+    wrench = tare_wrench(demo).channels.get(f"wrench/{arm}")
     wrench = np.zeros((len(t), 6)) if wrench is None else hann_smooth(wrench, window)
     out = {}
     pos = np.concatenate([pose[:, :3], force_scale * wrench[:, :3]], axis=1)
@@ -170,7 +188,9 @@ class ZVC(Segmenter):
             if entity not in sig:
                 continue
             _, vel = sig[entity]
-            speed = np.linalg.norm(vel, axis=1)
+            # rest is judged on the motion alone (position, rotation, opening); forces
+            # contribute their contact changes below
+            speed = np.linalg.norm(vel[:, :3], axis=1)
             bounds = _crossings(speed, self.thresholds_[entity])
             if entity == "position":
                 bounds += contact_changes
