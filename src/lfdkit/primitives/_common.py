@@ -117,14 +117,16 @@ def basis_centers(n_basis: int, alpha_s: float, overlap: float) -> tuple[np.ndar
     return c, 1.0 / (2.0 * (overlap * gaps) ** 2)
 
 
-def forcing_features(s: np.ndarray, centers: np.ndarray, widths: np.ndarray) -> np.ndarray:
-    """Features ``Phi (n_steps, n_basis)``: ``psi_i(s) s / sum_j psi_j(s)``, so ``f = Phi w``."""
-    s = np.asarray(s, dtype=float)[:, None]
-    logits = -widths * (s - centers) ** 2
-    # normalise in log space: the largest basis is exp(0) = 1, so the sum never underflows
-    logits -= logits.max(axis=1, keepdims=True)
-    psi = np.exp(logits)
-    return psi * (s / psi.sum(axis=1, keepdims=True))
+def forcing_features(s: np.ndarray, centers: np.ndarray, widths: np.ndarray,
+                     backend: str = "auto") -> np.ndarray:
+    """Features ``Phi (n_steps, n_basis)``: ``psi_i(s) s / sum_j psi_j(s)``, so ``f = Phi w``.
+
+    ``backend`` "numpy" is the vectorised reference, "numba" a compiled loop (same numbers).
+    """
+    from lfdkit.primitives import _kernels
+
+    return _kernels.features(np.atleast_1d(np.asarray(s, dtype=float)), centers, widths,
+                             backend)
 
 
 def trapezoid_weights(t: np.ndarray) -> np.ndarray:

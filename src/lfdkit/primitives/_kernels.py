@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-__all__ = ["BACKENDS", "foh_coefficients", "lti_recurrence", "quat_rollout"]
+__all__ = ["BACKENDS", "features", "foh_coefficients", "lti_recurrence", "quat_rollout"]
 
 
 def foh_coefficients(h: np.ndarray, tau: float, k: float
@@ -99,6 +99,35 @@ def _lti_recurrence(phi, g0, g1, u, x0, v0, out_x, out_v):  # pragma: no cover -
             out_v[k + 1, j] = v[j]
 
 
+def _features_numpy(s, centers, widths):
+    """``psi_i(s) s / sum_j psi_j(s)`` for ``s (n,)``: ``(n, n_basis)``, vectorised NumPy."""
+    s = s[:, None]
+    logits = -widths * (s - centers) ** 2
+    # normalise in log space: the largest basis is exp(0) = 1, so the sum never underflows
+    logits -= logits.max(axis=1, keepdims=True)
+    psi = np.exp(logits)
+    return psi * (s / psi.sum(axis=1, keepdims=True))
+
+
+def _features_loop(s, centers, widths, out):  # pragma: no cover - compiled by numba
+    """The same as :func:`_features_numpy`, one row at a time (for numba)."""
+    n, m = out.shape
+    for i in range(n):
+        top = -np.inf
+        for j in range(m):
+            d = s[i] - centers[j]
+            out[i, j] = -widths[j] * d * d
+            if out[i, j] > top:
+                top = out[i, j]
+        total = 0.0
+        for j in range(m):
+            out[i, j] = math.exp(out[i, j] - top)
+            total += out[i, j]
+        scale = s[i] / total
+        for j in range(m):
+            out[i, j] *= scale
+
+
 def _build_quat(jit):
     """The quaternion DMP loop and its helpers, each wrapped by ``jit`` (identity or njit)."""
 
@@ -177,6 +206,7 @@ try:  # pragma: no branch
     import numba
 
     _NB["lti"] = numba.njit(cache=True, nogil=True)(_lti_recurrence)
+    _NB["features"] = numba.njit(cache=True, nogil=True)(_features_loop)
     BACKENDS.append("numba")
 except ImportError:  # pragma: no cover - numba is a core dependency
     numba = None
@@ -195,6 +225,18 @@ def _pick(backend: str) -> str:
     if backend not in BACKENDS:
         raise ValueError(f"unknown or unavailable backend {backend!r}, not in {BACKENDS}")
     return backend
+
+
+def features(s: np.ndarray, centers: np.ndarray, widths: np.ndarray,
+             backend: str = "auto") -> np.ndarray:
+    """Normalised, phase-weighted Gaussian features ``(n, n_basis)`` of phases ``s (n,)``."""
+    s = np.ascontiguousarray(s, dtype=float)
+    if _pick(backend) == "numpy":
+        return _features_numpy(s, centers, widths)
+    out = np.empty((len(s), len(centers)))
+    _NB["features"](s, np.ascontiguousarray(centers, dtype=float),
+                    np.ascontiguousarray(widths, dtype=float), out)
+    return out
 
 
 def lti_recurrence(phi: np.ndarray, g0: np.ndarray, g1: np.ndarray, u: np.ndarray,

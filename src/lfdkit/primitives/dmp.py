@@ -227,7 +227,7 @@ class DMP:
         f_target = self.forcing_target(t, y)
         tau = t[-1] - t[0]
         s = phase(t - t[0], tau, float(self.alpha_s))
-        feats = forcing_features(s, *self._basis())
+        feats = forcing_features(s, *self._basis(), backend=self.backend)
         self.weights_ = ridge_fit(feats, f_target, trapezoid_weights(t), float(self.ridge))
         self.t_ = t.copy()
         self.start_, self.goal_, self.tau_ = y[0].copy(), y[-1].copy(), float(tau)
@@ -240,11 +240,12 @@ class DMP:
         self._start, self._goal, self._tau = self.start_.copy(), self.goal_.copy(), self.tau_
         return self
 
-    def forcing(self, s: Any) -> np.ndarray:
+    def forcing(self, s: Any, backend: str | None = None) -> np.ndarray:
         """The learned forcing term ``f(s)``: ``(n, n_dims)`` for phases ``s (n,)``."""
         self._check_fitted()
         s = np.atleast_1d(np.asarray(s, dtype=float))
-        return forcing_features(s, *self._basis()) @ self.weights_
+        return forcing_features(s, *self._basis(), backend=backend or self.backend) \
+            @ self.weights_
 
     # -- execution --------------------------------------------------------------------------
     def _resolve(self, t, start, goal, tau):
@@ -257,9 +258,10 @@ class DMP:
         g = self.goal if goal is None else self._check_state(goal, "goal")
         return t, x0, g, tau
 
-    def _input(self, s: np.ndarray, x0: np.ndarray, g: np.ndarray) -> np.ndarray:
+    def _input(self, s: np.ndarray, x0: np.ndarray, g: np.ndarray,
+               backend: str | None = None) -> np.ndarray:
         """``u (n, n_dims) = K (g - (g - x0) s + f(s))``."""
-        f = forcing_features(s, *self._basis()) @ self.weights_
+        f = self.forcing(s, backend)
         return float(self.stiffness) * (g - np.outer(s, g - x0) + f)
 
     def rollout(self, t: Any = None, start: Any = None, goal: Any = None, tau: Any = None, *,
@@ -283,7 +285,7 @@ class DMP:
         t_rel = t - t[0]
         fine, idx = internal_grid(t_rel, float(self.max_step) * tau)
         s = phase(fine, tau, float(self.alpha_s))
-        u = self._input(s, x0, g)
+        u = self._input(s, x0, g, backend)
         v0 = np.zeros_like(x0)
         if len(fine) == 1:
             x, v = x0[None, :], v0[None, :]

@@ -160,7 +160,7 @@ class QuaternionDMP(DMP):
         f_target = self.forcing_target(t, q)
         tau = t[-1] - t[0]
         s = phase(t - t[0], tau, float(self.alpha_s))
-        feats = forcing_features(s, *self._basis())
+        feats = forcing_features(s, *self._basis(), backend=self.backend)
         self.weights_ = ridge_fit(feats, f_target, trapezoid_weights(t), float(self.ridge))
         self.t_ = t.copy()
         self.start_, self.goal_, self.tau_ = q[0].copy(), q[-1].copy(), float(tau)
@@ -178,9 +178,8 @@ class QuaternionDMP(DMP):
         a = float(self.alpha_s)
         s_k = phase(t_rel[:-1], tau, a)
         s_m = phase(t_rel[:-1] + h / 2, tau, a)
-        basis = self._basis()
-        f_k = forcing_features(s_k, *basis) @ self.weights_
-        f_m = forcing_features(s_m, *basis) @ self.weights_
+        f_k = self.forcing(s_k, backend)
+        f_m = self.forcing(s_m, backend)
         if extra is not None:
             f_k = f_k + extra
             f_m = f_m + extra
