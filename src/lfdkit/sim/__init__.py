@@ -10,6 +10,12 @@ scripted teacher.
 False
 """
 
+import os as _os
+import sys as _sys
+
+if "mujoco" not in _sys.modules:          # offscreen rendering by default (see render.py)
+    _os.environ.setdefault("MUJOCO_GL", "egl")
+
 from lfdkit.sim.tasks import TASKS, Task, UnknownTaskError, make_task
 from lfdkit.sim.teacher import Style, Teacher, teach
 from lfdkit.sim.types import Command, CommandError, Observation

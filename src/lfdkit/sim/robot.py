@@ -133,8 +133,8 @@ _SENSORS = """
 _SCENE = """
 <mujoco model="lfdkit">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="{timestep}" integrator="implicitfast" cone="elliptic" impratio="10"/>
-  <visual><global offwidth="1280" offheight="960"/><quality shadowsize="2048"/></visual>
+  <option timestep="{timestep}" integrator="implicitfast" cone="elliptic" impratio="2"/>
+  <visual><global offwidth="1280" offheight="960"/><quality shadowsize="1024"/></visual>
   <default>
     <geom solref="0.004 1"/>
     {defaults}

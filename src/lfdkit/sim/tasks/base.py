@@ -213,10 +213,15 @@ class Task:
 
     # ------------------------------------------------------------ observation
     def _raw_wrench(self, arm: str) -> np.ndarray:
-        d = self._d
-        fa, ta, site = self._ft[arm]
-        R = d.site_xmat[site].reshape(3, 3)
-        return np.concatenate([R @ d.sensordata[fa:fa + 3], R @ d.sensordata[ta:ta + 3]])
+        """The sensor's reading ``(6,)`` in the sensor's own frame."""
+        fa, ta, _ = self._ft[arm]
+        sd = self._d.sensordata
+        return np.concatenate([sd[fa:fa + 3], sd[ta:ta + 3]])
+
+    def _world_wrench(self, arm: str) -> np.ndarray:
+        R = self._d.site_xmat[self._ft[arm][2]].reshape(3, 3)
+        w = self._wrench[arm]
+        return np.concatenate([R @ w[:3], R @ w[3:]])
 
     def observe(self) -> Observation:
         d = self._d
@@ -228,7 +233,7 @@ class Task:
             grip[a] = float(np.clip(d.qpos[self._finger_q[a]].sum() / (2 * FINGER_RANGE), 0, 1))
         objs = {o: np.concatenate([d.xpos[b], d.xquat[b]]) for o, b in self._bodies.items()}
         return Observation(t=float(d.time), ee_pose=ee, gripper=grip,
-                           wrench={a: w.copy() for a, w in self._wrench.items()},
+                           wrench={a: self._world_wrench(a) for a in self.arms},
                            joints=d.qpos[self._joint_q].copy(), objects=objs)
 
     def observation_spec(self) -> dict[str, int]:
@@ -303,6 +308,25 @@ class Task:
             self.after_step()
 
     # ----------------------------------------------------------------- helpers
+    def set_state(self, demo: Any, index: int) -> None:
+        """Pose the scene kinematically as sample ``index`` of a recorded ``demo`` (for
+        rendering: arm joints, gripper opening, free objects; no physics step)."""
+        m, d = self.model, self._d
+        ch = demo.channels
+        if "joints" in ch:
+            d.qpos[self._joint_q] = ch["joints"][index][:len(self._joint_q)]
+        for a in self.arms:
+            key = f"gripper/{a}"
+            if key in ch:
+                d.qpos[self._finger_q[a]] = ch[key][index][0] * FINGER_RANGE
+        for o, b in self._bodies.items():
+            key = f"objects/{o}"
+            jnt = m.body_jntadr[b]
+            if key in ch and jnt >= 0 and m.jnt_type[jnt] == mujoco.mjtJoint.mjJNT_FREE:
+                adr = m.jnt_qposadr[jnt]
+                d.qpos[adr:adr + 7] = ch[key][index]
+        mujoco.mj_forward(m, d)
+
     def body_pose(self, name: str) -> np.ndarray:
         """World pose ``(7,)`` of any body of the scene."""
         d = self._d

@@ -1,0 +1,131 @@
+"""Every task: determinism, success, ground truth, the Protocol an executor states."""
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+import pytest
+
+from lfdkit.data import Frame
+from lfdkit.sim import TASKS, Command, Observation, UnknownTaskError, make_task, teach
+
+FAST = ["reach", "push", "box_stack"]
+
+
+@runtime_checkable
+class World(Protocol):
+    """What an executor needs of a world (stated there, without importing lfdkit.sim)."""
+
+    def observe(self) -> Observation: ...
+    def command(self, command: Command) -> Observation: ...
+    def success(self) -> bool: ...
+    def frames(self) -> dict[str, Frame]: ...
+
+
+@pytest.mark.parametrize("name", sorted(TASKS))
+def test_reset_is_deterministic_and_not_yet_successful(name):
+    a, b = make_task(name), make_task(name)
+    oa, ob = a.reset(11), b.reset(11)
+    for k, v in oa.channels().items():
+        np.testing.assert_array_equal(v, ob.channels()[k])
+    for _ in range(20):
+        oa, ob = a.step(Command(gripper=0.3)), b.step(Command(gripper=0.3))
+    for k, v in oa.channels().items():
+        np.testing.assert_array_equal(v, ob.channels()[k])
+    assert not a.success()
+    other = make_task(name).reset(12)
+    assert any(not np.array_equal(v, other.channels()[k])
+               for k, v in oa.channels().items() if k.startswith("objects/"))
+
+
+@pytest.mark.parametrize("name", sorted(TASKS))
+def test_task_satisfies_the_executor_protocol(name):
+    task = make_task(name)
+    task.reset(0)
+    assert isinstance(task, World)
+    frames = task.frames()
+    assert "world" in frames and all(o in frames for o in task.objects)
+    spec = task.observation_spec()
+    assert spec == {k: v.shape[0] for k, v in task.observe().channels().items()}
+
+
+def test_unknown_task_is_a_clear_error():
+    with pytest.raises(UnknownTaskError, match="unknown task 'nope'"):
+        make_task("nope")
+
+
+def _check_cover(demo):
+    segs = sorted(demo.truth, key=lambda s: s.start)
+    assert segs[0].start == 0 and segs[-1].end == len(demo)
+    for s0, s1 in zip(segs[:-1], segs[1:], strict=True):
+        assert s0.end == s1.start, (s0, s1)
+    frames = set(demo.frame_names())
+    assert all(s.frame in frames for s in segs)
+    assert all(s.control is not None and len(s.control) == 3 for s in segs)
+
+
+@pytest.mark.parametrize("name", FAST)
+def test_teacher_demo_succeeds_with_gapless_ground_truth(name):
+    task = make_task(name)
+    demo, ok = teach(task, seed=2)
+    assert ok and task.success()
+    demo.validate()
+    _check_cover(demo)
+    assert demo.meta["source"] == "teacher" and demo.meta["task"] == name
+    np.testing.assert_allclose(np.diff(demo.t), 0.01)
+    assert len({s.label for s in demo.truth}) >= 1
+
+
+def test_teacher_varies_across_seeds():
+    a, _ = teach("reach", 0)
+    b, _ = teach("reach", 1)
+    assert len(a) != len(b) or not np.allclose(a.channels["ee_pose/right"][-1],
+                                                b.channels["ee_pose/right"][-1])
+
+
+def test_teacher_records_at_a_lower_rate():
+    demo, ok = teach("reach", 4, record_hz=50.0)
+    assert ok
+    np.testing.assert_allclose(np.diff(demo.t), 0.02)
+    _check_cover(demo)
+
+
+def test_box_stack_has_no_weld_and_a_released_box_falls():
+    """Grasp by friction only: lift the green box, open the gripper, it drops."""
+    from lfdkit.sim.tasks.base import yaw_down
+    from lfdkit.sim.tasks.box_stack import _wrap90, _yaw_of
+    from lfdkit.sim.teacher import Teacher
+
+    task = make_task("box_stack")
+    t = Teacher(task, 0)
+    t.start()
+    assert task.model.neq == 0
+    box = task.frame_pose("green_box")
+    q = yaw_down(_wrap90(_yaw_of(box[3:])))
+    t.move("approach", np.r_[box[:2], 0.2], q)
+    t.move("approach", np.r_[box[:2], box[2] + 0.008])
+    t.grip("grasp", 0.0, force=15.0)
+    t.move("lift", np.r_[box[:2], 0.25])
+    lifted = task.frame_pose("green_box")[2]
+    assert lifted > 0.2 and task.grasping("green_box")
+    t.grip("release", 1.0, duration=0.6)
+    assert task.frame_pose("green_box")[2] < 0.05
+    assert not task.grasping("green_box")
+
+
+def test_gym_env_runs():
+    from lfdkit.sim.gym_env import TaskEnv, register_envs
+
+    assert "lfdkit/reach-v0" in register_envs()
+    env = TaskEnv("reach", max_steps=5)
+    obs, info = env.reset(seed=3)
+    assert env.observation_space.contains(obs)
+    done = False
+    n = 0
+    while not done:
+        obs, reward, term, trunc, _ = env.step(env.action_space.sample())
+        assert reward in (0.0, 1.0)
+        done = term or trunc
+        n += 1
+    assert n <= 5
+    obs2, _ = env.reset(seed=3)
+    np.testing.assert_array_equal(env.reset(seed=3)[0], obs2)
