@@ -1,8 +1,8 @@
 """The simulated tasks, one file each, found by name.
 
 >>> from lfdkit.sim.tasks import TASKS
->>> sorted(TASKS)[:2]
-['box_flip', 'box_stack']
+>>> {"reach", "push", "box_stack"} <= set(TASKS)
+True
 """
 
 from __future__ import annotations
