@@ -67,8 +67,11 @@ def test_position_and_orientation_stay_synchronised_under_temporal_scaling(cdmp,
 def test_goal_shifted_into_a_new_object_frame(cdmp):
     obj_then = np.array([0.5, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
     obj_now = np.r_[0.2, 0.4, 0.1, Rotation.from_euler("z", 0.7).as_quat(scalar_first=True)]
-    local = tf.relative(obj_then, cdmp.goal_)
-    goal = tf.compose(obj_now, local)
+    goal = cdmp.goal_in_frame(obj_then, obj_now)
+    # independently: the goal's pose in the object frame is the same then and now
+    m = np.linalg.inv(tf.to_matrix(obj_then)) @ tf.to_matrix(cdmp.goal_)
+    np.testing.assert_allclose(np.linalg.inv(tf.to_matrix(obj_now)) @ tf.to_matrix(goal), m,
+                               atol=1e-12)
     out = cdmp.rollout(np.linspace(0, 5 * cdmp.tau, 300), goal=goal)
     np.testing.assert_allclose(out[-1, :3], goal[:3], atol=1e-5)
     assert abs(np.dot(out[-1, 3:], goal[3:])) > 1 - 1e-9

@@ -219,6 +219,18 @@ def test_goal_and_start_can_change_any_time(dmp):
     np.testing.assert_array_equal(model.rollout(), dmp.rollout())
 
 
+def test_goal_moved_during_closed_loop_execution(dmp):
+    x, v, s = dmp.start.copy(), np.zeros(3), 1.0
+    model = DMP.from_dict(dmp.to_dict())
+    new_goal = dmp.goal + np.array([0.5, 0.0, -0.5])
+    for k in range(1500):
+        if k == 100:
+            model.goal = new_goal  # the object moved mid-movement
+        x, v, s = model.step(x, v, s, 0.01)
+        assert np.all(np.isfinite(x))
+    np.testing.assert_allclose(x, new_goal, atol=1e-5)
+
+
 def test_serialisation_round_trip_through_json_and_npz(dmp, tmp_path):
     d = dmp.to_dict()
     arrays = {k: v for k, v in d.items() if isinstance(v, np.ndarray)}

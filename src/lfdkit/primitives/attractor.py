@@ -7,13 +7,13 @@ expressed in a coordinate frame that moves with an object::
 
 ``x (n_dims,)`` is the world position, ``(p_F, R_F)`` the frame's world pose at the current
 time, so the goal follows the object. Each axis *of the frame* is either position- or
-force-controlled (Sec. 4.4 and eq. 2): with ``m_i = 1`` on position axes and ``0`` on force
+force-controlled (hybrid control, their eq. 2): with ``m_i = 1`` on position axes and ``0`` on force
 axes, the selection matrix in the world is ``S = R_F diag(m) R_F^T``, the position controller
 acts on ``S (alpha (beta (x_g - x) - dx))`` and the force controller on the target
 ``F = R_F ((1 - m) * f)``, ``f`` the force target in the frame. The controller
 (``lfdkit.sim.control``) combines them as ``u = J^T (Lambda S ddx + (I - S) F)``.
 
-Learning (Sec. 4.3): the goal is the demonstration's last position expressed in the frame at the
+Learning: the goal is the demonstration's last position expressed in the frame at the
 last sample; the force target is the mean force over the demonstration, expressed in the frame,
 on the force axes (zero on position axes). The gains are not learned; ``beta = alpha / 4`` by
 default makes the attractor critically damped.

@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from lfdkit.data import transforms as tf
 from lfdkit.primitives._common import SCHEMA_VERSION, check_dict, check_trajectory, check_vector
 from lfdkit.primitives.dmp import DMP
 from lfdkit.primitives.quaternion import QuaternionDMP
@@ -132,6 +133,19 @@ class CartesianDMP:
         self._check_fitted()
         p = check_vector(value, 7, "goal")
         self.position_.goal, self.orientation_.goal = p[:3], p[3:]
+
+    def goal_in_frame(self, frame_then: Any, frame_now: Any) -> np.ndarray:
+        """The demonstrated goal carried along with a frame that moved: ``(7,)``.
+
+        ``frame_then`` and ``frame_now`` are the frame's world poses ``(7,)`` at the
+        demonstration and now; the goal keeps its pose relative to the frame,
+        ``g = F_now * F_then^-1 * goal_`` (Niekum et al. 2013: replay with the goal shifted into
+        the segment's coordinate frame). Assign it to ``goal`` to replay there.
+        """
+        self._check_fitted()
+        then = check_vector(frame_then, 7, "frame_then")
+        now = check_vector(frame_now, 7, "frame_now")
+        return tf.compose(now, tf.relative(then, self.goal_))
 
     def reset(self) -> CartesianDMP:
         """Restore start, goal and tau to the demonstration's."""

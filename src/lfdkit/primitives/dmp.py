@@ -1,6 +1,6 @@
 r"""Discrete dynamical movement primitive (DMP), the formulation of Pastor et al. (2009).
 
-Equations (Pastor et al. 2009, eq. 1-4; the form Niekum et al. 2013 use, their eq. 1-4)::
+Equations (Pastor et al. 2009, as restated by Niekum et al. 2013, their eq. 1-4)::
 
     tau dv/dt = K (g - x) - D v - K (g - x0) s + K f(s)          transformation system
     tau dx/dt = v
@@ -13,8 +13,8 @@ critically damped, ``D = 2 sqrt(K)``. Unlike Ijspeert's original, ``f`` is not m
 ``g - x0``: ``g == x0`` on a dimension needs no special case and nothing is divided by it, and a
 new goal does not mirror or blow up the learned shape.
 
-Learning (eq. 4): from a demonstration ``y(t)`` with ``tau = t[-1] - t[0]``, ``x0 = y(0)``,
-``g = y(T)``, the target forcing term is::
+Learning (Niekum et al. eq. 4): from a demonstration ``y(t)`` with ``tau = t[-1] - t[0]``,
+``x0 = y(0)``, ``g = y(T)``, the target forcing term is::
 
     f_target(s) = (tau^2 y'' + D tau y') / K - (g - y) + (g - x0) s
 
@@ -206,7 +206,7 @@ class DMP:
 
     # -- learning ---------------------------------------------------------------------------
     def forcing_target(self, t: Any, y: Any) -> np.ndarray:
-        """``f_target (n_steps, n_dims)`` of a demonstration (Pastor et al. 2009, eq. 4)."""
+        """``f_target (n_steps, n_dims)`` of a demonstration (Niekum et al. 2013, eq. 4)."""
         t, y = check_trajectory(t, y)
         tau = t[-1] - t[0]
         k, d = float(self.stiffness), self.damping

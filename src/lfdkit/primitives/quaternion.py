@@ -1,13 +1,13 @@
 r"""Quaternion DMP: a DMP on the unit sphere of orientations (Ude et al. 2014, Pastor-style).
 
 Quaternions are ``(w, x, y, z)``, unit norm, as everywhere in lfdkit. With the logarithmic and
-exponential maps of unit quaternions (Ude et al. 2014, eq. 17-20)::
+exponential maps of unit quaternions (as in Ude et al. 2014)::
 
     log(q) = arccos(w) u/|u|,  q = (w, u)          (log(1) = 0)
     exp(r) = (cos|r|, sin|r| r/|r|)                (exp(0) = 1)
 
 the rotation vector taking ``q`` to ``g`` is ``2 log(g * conj(q))`` (the shortest way round).
-The transformation system of Ude et al. (2014, eq. 16-17) is written in the Pastor et al. (2009)
+The transformation system of Ude et al. (2014) is written in the Pastor et al. (2009)
 form used by :class:`lfdkit.primitives.DMP`, so position and orientation obey the same law::
 
     tau deta/dt = K 2log(g * conj(q)) - D eta - K 2log(g * conj(q0)) s + K f(s)
@@ -16,14 +16,14 @@ form used by :class:`lfdkit.primitives.DMP`, so position and orientation obey th
 
 with ``f`` the same normalised Gaussian basis of the phase as the position DMP. Ude et al.
 scale ``f`` by ``diag(2 log(g * conj(q0)))`` instead, which divides by zero when an axis does not
-rotate; this form needs no such case. Learning (Ude et al. 2014, eq. 21 in this form)::
+rotate; this form needs no such case. Learning (Ude et al.'s target, in this form)::
 
     f_target = (tau^2 domega/dt + D tau omega) / K - 2log(g * conj(q)) + 2log(g * conj(q0)) s
 
 with ``omega_k = 2 log(q_{k+1} * conj(q_{k-1})) / (t_{k+1} - t_{k-1})`` (one-sided at the
 ends), weights by the same trapezoid-weighted ridge regression. Integration: the explicit
 midpoint rule with the quaternion advanced by exponential maps,
-``q <- exp(h/(2 tau) eta) * q`` (Ude et al. 2014, eq. 18), renormalised every step, so ``q``
+``q <- exp(h/(2 tau) eta) * q`` (Ude et al.'s update), renormalised every step, so ``q``
 stays of unit norm.
 
 Reference: A. Ude, B. Nemec, T. Petric, J. Morimoto, "Orientation in Cartesian space dynamic
