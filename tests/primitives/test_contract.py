@@ -144,3 +144,13 @@ def test_from_dict_rejects_garbage(name):
     del d["params"]
     with pytest.raises(ValueError, match="malformed"):
         cls.from_dict(d)
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_plain_json_round_trip_is_exact(name):
+    """Arrays written as JSON lists (Python's float repr is exact) load back bit for bit."""
+    model = fit(name, T, CASES[name][1]())
+    text = json.dumps(model.to_dict(), default=lambda a: a.tolist())
+    back = type(model).from_dict(json.loads(text))
+    t = np.linspace(0, 2, 31)
+    np.testing.assert_array_equal(back.rollout(t), model.rollout(t))

@@ -11,6 +11,8 @@ from typing import Any
 
 import numpy as np
 
+from lfdkit.primitives import _kernels
+
 __all__ = [
     "basis_centers",
     "check_dict",
@@ -123,8 +125,6 @@ def forcing_features(s: np.ndarray, centers: np.ndarray, widths: np.ndarray,
 
     ``backend`` "numpy" is the vectorised reference, "numba" a compiled loop (same numbers).
     """
-    from lfdkit.primitives import _kernels
-
     return _kernels.features(np.atleast_1d(np.asarray(s, dtype=float)), centers, widths,
                              backend)
 
