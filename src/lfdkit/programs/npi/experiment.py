@@ -1,0 +1,120 @@
+"""Recipes that wire the parts: build, train, evaluate and save NPI models per task.
+
+``train_task("addition")`` trains one core on addition traces; ``"sort"`` on bubble sort;
+``"multi"`` one core on both; ``"max"`` adds RJMP and MAX to a trained array model and trains
+only their embeddings (frozen core). :func:`accuracy` runs Algorithm 1 on fresh problems.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from lfdkit.programs.npi.errors import NPIError
+from lfdkit.programs.npi.interpreter import run_program
+from lfdkit.programs.npi.model import NPI, NPIConfig, NumpyCore
+from lfdkit.programs.npi.tasks import DOMAINS, TASKS
+from lfdkit.programs.npi.trace import ACT
+from lfdkit.programs.npi.train import CallSet, TrainLog, fit, freeze_except
+
+SINGLE = ("addition", "sort")
+RECIPES = ("addition", "sort", "multi", "max")
+
+
+def new_model(domains: list[str], seed: int = 0) -> NPI:
+    """A fresh NPI whose program table holds ACT and every base program of ``domains``."""
+    programs = [ACT] + [f"{d}/{p}" for d in domains for p in DOMAINS[d].programs]
+    config = NPIConfig(domains={d: list(DOMAINS[d].obs_sizes) for d in domains},
+                       programs=programs)
+    return NPI(config, seed=seed)
+
+
+def task_traces(task: str, examples: int | None, seed: int,
+                lengths: tuple[int, ...] | None = None) -> list:
+    """Reference traces of ``examples`` random problems per training length of ``task``."""
+    t = TASKS[task]
+    rng = np.random.default_rng([seed, list(TASKS).index(task)])
+    per = t.examples_per_length if examples is None else examples
+    return [t.trace(p) for p in t.problems(rng, lengths or t.train_lengths, per)]
+
+
+def train_task(recipe: str, *, examples: int | None = None, seed: int = 0,
+               base: NPI | None = None, iterations: int = 20000,
+               max_seconds: float | None = 840.0,
+               callback: Callable[[int, dict[str, float]], None] | None = None
+               ) -> tuple[NPI, dict]:
+    """Train a model by ``recipe`` (one of :data:`RECIPES`); returns ``(model, meta)``.
+
+    ``examples`` is the number of problems per training length (default: the paper's, 32 for
+    addition and 64 for sorting). For ``"max"``, ``base`` is a trained model with the array
+    domain (a sort or multi model); it is modified in place.
+    """
+    import torch
+
+    torch.set_num_threads(1)
+    if recipe not in RECIPES:
+        raise NPIError(f"unknown NPI task {recipe!r}; choose one of {', '.join(RECIPES)}")
+    if recipe in SINGLE:
+        model = new_model([TASKS[recipe].domain], seed)
+        traces = task_traces(recipe, examples, seed)
+        log = fit(model, CallSet.from_traces(traces, model.config.programs), seed=seed,
+                  iterations=iterations, max_seconds=max_seconds, callback=callback)
+        tasks = [recipe]
+    elif recipe == "multi":
+        model = new_model(["addition", "array"], seed)
+        traces = task_traces("addition", examples, seed) + task_traces("sort", examples, seed)
+        log = fit(model, CallSet.from_traces(traces, model.config.programs), seed=seed,
+                  iterations=iterations, max_seconds=max_seconds, callback=callback)
+        tasks = ["addition", "sort"]
+    else:
+        if base is None or "array" not in base.config.domains:
+            raise NPIError("the max task needs a trained sort or multi model to extend "
+                           "(--base MODEL_DIR)")
+        model = base
+        rows = model.add_programs(["array/RJMP", "array/MAX"], seed=seed)
+        freeze_except(model, rows)
+        data = CallSet.from_traces(task_traces("max", examples, seed, tuple(range(2, 11))),
+                                   model.config.programs)
+        replay = CallSet.from_traces(task_traces("sort", 4, seed + 1), model.config.programs)
+        log = fit(model, data, seed=seed, iterations=iterations, max_seconds=max_seconds,
+                  replay=replay, lr=1e-2, callback=callback)
+        tasks = [t for t in ("addition", "sort") if TASKS[t].domain in model.config.domains]
+        tasks.append("max")
+        model.requires_grad_(True)
+    meta = {"recipe": recipe, "tasks": tasks, "seed": seed, "examples": examples,
+            "train": _log_dict(log)}
+    return model, meta
+
+
+def _log_dict(log: TrainLog) -> dict:
+    return {"iterations": log.iterations, "seconds": round(log.seconds, 1),
+            "errors": log.last_errors(), "history": log.history}
+
+
+def accuracy(model_or_core, task: str, length: int, n: int, seed: int = 1234,
+             max_depth: int = 10) -> dict:
+    """Per-sequence accuracy of ``task`` on ``n`` fresh problems of size ``length``.
+
+    A problem counts as solved when the run returns and the environment is right; a run that
+    exceeds its step budget (four times the reference trace, plus 100) counts as wrong.
+    Returns ``{"accuracy", "n", "steps", "seconds"}``.
+    """
+    import time
+
+    core = model_or_core if isinstance(model_or_core, NumpyCore) else NumpyCore(model_or_core)
+    t = TASKS[task]
+    rng = np.random.default_rng([seed, length, list(TASKS).index(task)])
+    ok = steps = 0
+    start = time.perf_counter()
+    for _ in range(n):
+        problem = t.sample(rng, length)
+        budget = 4 * t.trace(problem).n_steps + 100
+        env = t.make_env(problem)
+        try:
+            steps += run_program(core, env, t.top, max_depth=max_depth, max_steps=budget).steps
+            ok += bool(t.check(env))
+        except NPIError:
+            steps += budget
+    secs = time.perf_counter() - start
+    return {"accuracy": ok / n, "n": n, "steps": steps, "seconds": round(secs, 3)}
