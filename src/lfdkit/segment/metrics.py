@@ -24,8 +24,26 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-__all__ = ["ari", "boundaries", "boundary_scores", "contingency", "frame_accuracy", "hamming",
-           "label_accuracy", "match_labels", "summary"]
+__all__ = ["ari", "boundaries", "boundary_scores", "contingency", "frame_accuracy",
+           "frames_from_segments", "hamming", "label_accuracy", "labels_from_segments",
+           "match_labels", "summary"]
+
+
+def labels_from_segments(segments: Sequence, n: int, fill: object = -1) -> np.ndarray:
+    """The per-frame label sequence ``(n,)`` of ``segments`` (objects with ``start``, ``end``,
+    ``label``); ``fill`` where no segment covers a frame."""
+    out = np.full(n, fill, dtype=object)
+    for s in segments:
+        out[s.start:s.end] = s.label
+    return out
+
+
+def frames_from_segments(segments: Sequence, n: int) -> np.ndarray:
+    """The per-frame coordinate frame ``(n,)`` of ``segments`` (None where unknown)."""
+    out = np.full(n, None, dtype=object)
+    for s in segments:
+        out[s.start:s.end] = s.frame
+    return out
 
 
 def _flat(x: Sequence | np.ndarray) -> np.ndarray:

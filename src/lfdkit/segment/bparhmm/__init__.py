@@ -73,6 +73,7 @@ class BPARHMM(Segmenter):
     ----------
     channels : channels to model, concatenated (default: see :func:`demo_series`).
     order : AR order ``r``.
+    affine : give every mode an offset, ``y_t = A x_t + b + e_t`` (``x_t`` gets a 1 appended).
     n_iter : MCMC iterations per chain.
     n_chains, n_workers : chains, and processes running them (results do not depend on it).
     smooth : Gaussian smoothing width in frames before scaling (0 = none).
@@ -97,18 +98,20 @@ class BPARHMM(Segmenter):
     labels_ : per training demo, the per-frame mode ``(T_i,)``.
     scale_ : ``(d,)`` the preprocessing scale.
     loglik_, score_ : the kept sample's log-likelihood and score; ``chain_scores_`` per chain.
-    seconds_per_iter_ : wall time per iteration (mean over chains).
+    seconds_per_iter_, cpu_seconds_per_iter_ : wall and CPU time per iteration (mean over
+        chains; CPU time is the fair measure on a busy machine).
     """
 
     def __init__(self, *, channels: Sequence[str] | None = None, order: int = 1,
-                 n_iter: int = 1000, n_chains: int = 1, n_workers: int = 1,
-                 smooth: float = 0.0, alpha: float = 1.0, gamma: float = 1.0,
+                 affine: bool = False, n_iter: int = 1000, n_chains: int = 1, n_workers: int = 1,
+                 smooth: float = 1.0, alpha: float = 1.0, gamma: float = 1.0,
                  kappa: float = 25.0, prior_precision: float = 10.0, sigma_scale: float = 0.75,
                  sigma_dof: float = 20.0, birth_window: int = 20, n_split_merge: int = 10,
                  init_features: int = 1, resample_hyper: bool = True, decode: str = "viterbi",
                  random_state: int | None = None, verbose: bool = False) -> None:
         self.channels = channels
         self.order = order
+        self.affine = affine
         self.n_iter = n_iter
         self.n_chains = n_chains
         self.n_workers = n_workers
@@ -162,13 +165,14 @@ class BPARHMM(Segmenter):
         series, scale = standardise(raw, self.smooth, names)
         self.scale_ = scale
         d = series[0].shape[1]
-        m = d * int(self.order)
+        m = d * int(self.order) + int(bool(self.affine))
         nu0 = d + float(self.sigma_dof)
         S0 = self.sigma_scale * (nu0 - d - 1) * noise_scale(series) if nu0 - d - 1 > 0 else \
             self.sigma_scale * noise_scale(series)
         prior = MNIW(np.zeros((d, m)), self.prior_precision * np.eye(m), nu0, S0)
         self.prior_ = prior
-        D = [np.concatenate(ar_design(s, int(self.order)), axis=1) for s in series]
+        D = [np.concatenate(ar_design(s, int(self.order), bool(self.affine)), axis=1)
+             for s in series]
         return Data(D, d, m, prior), names
 
     # -------------------------------------------------------------------- fit
@@ -198,6 +202,8 @@ class BPARHMM(Segmenter):
         self.loglik_ = float(res.loglik[it]) if len(res.loglik) else float("nan")
         self.seconds_per_iter_ = float(np.mean([r.seconds for r in results])
                                        / max(1, int(self.n_iter)))
+        self.cpu_seconds_per_iter_ = float(np.mean([r.cpu_seconds for r in results])
+                                           / max(1, int(self.n_iter)))
         self.wall_seconds_ = wall
         self.hyper_ = res.hyper
         self.accept_ = res.accept
@@ -264,7 +270,7 @@ class BPARHMM(Segmenter):
             from scipy.ndimage import gaussian_filter1d
 
             x = gaussian_filter1d(x, self.smooth, axis=0, mode="nearest")
-        Y, X = ar_design(x / self.scale_, r)
+        Y, X = ar_design(x / self.scale_, r, bool(self.affine))
         L = loglik_matrix(np.concatenate([Y, X], axis=1), self.A_, self._chol, Y.shape[1])
         K = self.n_modes_
         g, kp = self.hyper_["gamma"], self.hyper_["kappa"]
@@ -291,7 +297,9 @@ class BPARHMM(Segmenter):
                   if k != "verbose"}
         return {"params": params, "n_modes": int(self.n_modes_), "loglik": self.loglik_,
                 "score": self.score_, "chain": self.chain_, "chain_scores": self.chain_scores_,
-                "seconds_per_iter": self.seconds_per_iter_, "wall_seconds": self.wall_seconds_,
+                "seconds_per_iter": self.seconds_per_iter_,
+                "cpu_seconds_per_iter": self.cpu_seconds_per_iter_,
+                "wall_seconds": self.wall_seconds_,
                 "hyper": {k: float(v) for k, v in self.hyper_.items()},
                 "features": self.features_.astype(int).tolist(),
                 "accept": {k: list(map(int, v)) for k, v in self.accept_.items()},

@@ -8,6 +8,7 @@ samplers down by orders of magnitude).
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
 import os
 import queue as queue_mod
@@ -60,8 +61,10 @@ def run_chains(data: Data, cfg: SamplerConfig, seeds: list[np.random.SeedSequenc
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     os.environ.setdefault("MKL_NUM_THREADS", "1")
     ctx = mp.get_context("spawn")
-    with ctx.Manager() as manager:
-        q = manager.Queue() if progress is not None else None
+    with contextlib.ExitStack() as stack:
+        q = None
+        if progress is not None:
+            q = stack.enter_context(ctx.Manager()).Queue()
         with ProcessPoolExecutor(max_workers=min(n_workers, len(seeds)), mp_context=ctx) as ex:
             futs = [ex.submit(_one, data, cfg, s, c, q, 5) for c, s in enumerate(seeds)]
             while q is not None and not all(f.done() for f in futs):

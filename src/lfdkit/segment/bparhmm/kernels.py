@@ -210,8 +210,8 @@ def forward_loglik(L: np.ndarray, eta: np.ndarray, act: np.ndarray) -> float:
 
     >>> import numpy as np
     >>> L = np.log(np.full((3, 2), 0.5))
-    >>> round(forward_loglik(L, np.ones((2, 2)), np.array([0, 1])), 6) == round(3 * np.log(.5), 6)
-    True
+    >>> round(forward_loglik(L, np.ones((2, 2)), np.array([0, 1])), 6)  # 3 log(1/2)
+    -2.079442
     """
     if USE_NUMBA:
         return float(_forward_nb(*_args(L, eta, act), False)[0])

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-from scipy.linalg import solve_triangular
+from scipy.linalg.lapack import dtrtrs
 from scipy.special import multigammaln
 
 __all__ = ["MNIW", "log_marginal_kernel", "stats"]
@@ -77,12 +77,31 @@ def _log_marginal_py(ss, n, G0, m, nu0, const):
     return const - 0.5 * n * d * math.log(math.pi) - 0.5 * d * ldx - 0.5 * nun * ldn + lg
 
 
+def _log_marginal_batch_py(ss, n, G0, m, nu0, const):
+    out = np.empty(ss.shape[0])
+    for i in range(ss.shape[0]):
+        out[i] = log_marginal_kernel(ss[i], n[i], G0, m, nu0, const)
+    return out
+
+
 if _USE_NUMBA:
     from numba import njit
 
     log_marginal_kernel = njit(cache=True, nogil=True)(_log_marginal_py)
+    log_marginal_batch_kernel = njit(cache=True, nogil=True)(_log_marginal_batch_py)
 else:
     log_marginal_kernel = _log_marginal_py
+    log_marginal_batch_kernel = _log_marginal_batch_py
+
+
+def solve_triangular(a: np.ndarray, b: np.ndarray, lower: bool = True,
+                     trans: str = "N") -> np.ndarray:
+    """``a^-1 b`` (or ``a^-T b`` with ``trans="T"``) for triangular ``a``: LAPACK ``dtrtrs``
+    directly, without scipy.linalg's per-call checks (these matrices are tiny)."""
+    x, info = dtrtrs(a, b, lower=int(lower), trans=1 if trans == "T" else 0)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"singular triangular matrix (dtrtrs info {info})")
+    return x
 
 
 def _logdet_chol(c: np.ndarray) -> float:
@@ -90,7 +109,7 @@ def _logdet_chol(c: np.ndarray) -> float:
 
 
 def stats(Y: np.ndarray, X: np.ndarray) -> np.ndarray:
-    """Sufficient statistics ``[Y X]'[Y X]`` ``(d + m, d + m)`` of rows ``Y (n, d)``, ``X (n, m)``."""
+    """Sufficient statistics ``[Y X]'[Y X]`` ``(d + m, d + m)`` of ``Y (n, d)``, ``X (n, m)``."""
     D = np.concatenate([Y, X], axis=1)
     return D.T @ D
 
@@ -127,6 +146,10 @@ class MNIW:
         return np.block([[MK @ self.M.T + self.S, MK], [MK.T, self.K]])
 
     @cached_property
+    def _lmvg(self) -> float:
+        return float(multigammaln(0.5 * self.nu, self.d))
+
+    @cached_property
     def _ml_const(self) -> float:
         d = self.d
         lg0 = float(multigammaln(0.5 * self.nu, d))
@@ -138,6 +161,12 @@ class MNIW:
         """:meth:`log_marginal` by one compiled Cholesky factorisation (same number)."""
         return float(log_marginal_kernel(np.ascontiguousarray(ss, dtype=np.float64), float(n),
                                          self._g0, self.m, float(self.nu), self._ml_const))
+
+    def log_marginal_batch(self, ss: np.ndarray, n: np.ndarray) -> np.ndarray:
+        """:meth:`log_marginal_fast` of each of ``ss (B, p, p)`` with counts ``n (B,)``."""
+        return log_marginal_batch_kernel(np.ascontiguousarray(ss, dtype=np.float64),
+                                         np.ascontiguousarray(n, dtype=np.float64), self._g0,
+                                         self.m, float(self.nu), self._ml_const)
 
     def posterior(self, ss: np.ndarray, n: float) -> MNIW:
         """The posterior after ``n`` pairs with sufficient statistics ``ss`` (see :func:`stats`)."""
@@ -195,7 +224,7 @@ class MNIW:
         cS = np.linalg.cholesky(self.S)
         w = solve_triangular(cs, cS, lower=True)  # tr(S Sigma^-1) = ||cs^-1 cS||^2
         liw = (0.5 * self.nu * _logdet_chol(cS) - 0.5 * self.nu * d * np.log(2.0)
-               - multigammaln(0.5 * self.nu, d) - 0.5 * (self.nu + d + 1) * ldS
+               - self._lmvg - 0.5 * (self.nu + d + 1) * ldS
                - 0.5 * float(np.sum(w * w)))
         ck = np.linalg.cholesky(self.K)
         R = solve_triangular(cs, A - self.M, lower=True) @ ck  # tr(K R' Sig^-1 R)

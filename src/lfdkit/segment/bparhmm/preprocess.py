@@ -58,12 +58,15 @@ def standardise(series: list[np.ndarray], smooth: float = 0.0,
     return [s / scale for s in out], scale
 
 
-def ar_design(y: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
-    """The AR pairs of one ``(T, d)`` series: ``Y (T - r, d)`` and ``X (T - r, d r)``."""
+def ar_design(y: np.ndarray, order: int, affine: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """The AR pairs of one ``(T, d)`` series: ``Y (T - r, d)`` and ``X (T - r, d r)``, with a
+    last column of ones (``(T - r, d r + 1)``, an offset per mode) when ``affine``."""
     T, d = y.shape
     Y = y[order:]
-    X = np.concatenate([y[order - j:T - j] for j in range(1, order + 1)], axis=1)
-    return Y, X
+    parts = [y[order - j:T - j] for j in range(1, order + 1)]
+    if affine:
+        parts.append(np.ones((T - order, 1)))
+    return Y, np.concatenate(parts, axis=1)
 
 
 def noise_scale(series: list[np.ndarray], floor: float = 1e-3) -> np.ndarray:

@@ -42,12 +42,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.linalg import solve_triangular
 from scipy.special import gammaln
 
 from lfdkit.segment.bparhmm import kernels
-from lfdkit.segment.bparhmm.mniw import MNIW, stats
-from lfdkit.segment.bparhmm.splitmerge import log_ibp, split_merge
+from lfdkit.segment.bparhmm.mniw import MNIW, solve_triangular, stats
+from lfdkit.segment.bparhmm.splitmerge import log_ibp, split_merge_sweep
 
 __all__ = ["ChainResult", "Data", "SamplerConfig", "loglik_matrix", "run_chain"]
 
@@ -101,6 +100,7 @@ class ChainResult:
     score: np.ndarray
     n_modes: np.ndarray
     seconds: float
+    cpu_seconds: float
     accept: dict[str, list[int]] = field(default_factory=dict)
 
 
@@ -109,7 +109,8 @@ def loglik_matrix(D: np.ndarray, A: np.ndarray, C: np.ndarray, d: int,
     """Per-frame log-likelihood ``(n, K)`` of rows ``D = [Y X] (n, d + m)`` under modes
     ``A (K, d, m)``, ``chol(Sigma) C (K, d, d)``: ``log N(y_t; A_k x_t, Sigma_k)``.
 
-    With ``W_k = C_k^-1`` the whitened residual ``W_k (y - A_k x)`` is ``[y x] [W_k'; -(W_k A_k)']``,
+    With ``W_k = C_k^-1`` the whitened residual ``W_k (y - A_k x)`` is
+    ``[y x] [W_k'; -(W_k A_k)']``,
     so all modes take one matrix product (computed in chunks of rows to bound memory).
     """
     K = A.shape[0]
@@ -372,8 +373,7 @@ class _Chain:
     def step(self) -> None:
         for i in range(self.N):
             self._sweep_demo(i)
-        for _ in range(self.cfg.n_split_merge):
-            split_merge(self)
+        split_merge_sweep(self, self.cfg.n_split_merge)
         self._update_theta()
         self._update_eta()
         if self.cfg.resample_hyper:
@@ -387,6 +387,7 @@ def run_chain(data: Data, cfg: SamplerConfig, seed: int | np.random.SeedSequence
     ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     rng = np.random.default_rng(ss)
     t0 = time.perf_counter()
+    c0 = time.process_time()
     ch = _Chain(data, cfg, rng)
     ll = np.empty(cfg.n_iter)
     sc = np.empty(cfg.n_iter)
@@ -408,4 +409,4 @@ def run_chain(data: Data, cfg: SamplerConfig, seed: int | np.random.SeedSequence
                 "hyper": {"alpha": ch.alpha, "gamma": ch.gamma, "kappa": ch.kappa}}
     return ChainResult(int(ss.entropy if isinstance(ss.entropy, int) else 0), best["A"],
                        best["C"], best["F"], best["eta"], best["z"], best["hyper"], ll, sc, nm,
-                       time.perf_counter() - t0, ch.acc)
+                       time.perf_counter() - t0, time.process_time() - c0, ch.acc)

@@ -6,12 +6,15 @@ after, so the combination is a valid partially collapsed Gibbs scheme. The targe
 
     p(y | z) p(z | F) p(F):
     p(y | z)  = prod_k  MNIW marginal likelihood of the frames in mode k   (:mod:`.mniw`)
-    p(z | F)  = prod_i  1/|f_i| prod_{j in f_i} Dirichlet-multinomial(n^(i)_j. ; gamma + kappa [j=k])
+    p(z | F)  = prod_i 1/|f_i| prod_{j in f_i} DirMult(n^(i)_j. ; gamma + kappa [j = k])
     p(F)      = alpha^K exp(-alpha H_N) prod_k (N - m_k)! (m_k - 1)! / N!   (unordered features)
 
-Items are the *runs* (maximal constant stretches of ``z``). Two runs are picked uniformly (the
-anchors). If they share a mode ``m``, propose a split: anchor 1 keeps ``m`` (becoming ``a``), anchor
-2 starts ``b``, and the other runs of ``m`` (in a fixed order) join ``a`` or ``b`` with probability
+Items are the *runs* (maximal constant stretches of ``z``). Two runs are picked as anchors: the
+first uniformly, the second with probability ``1/2 (R - 1)^-1 + 1/2 softmax_r(s(r1, r) / 10)``,
+where ``s(r1, r) = log p(y_r1, y_r) - log p(y_r1) - log p(y_r)`` depends on the two runs' data
+only; as a merge keeps the runs (see below), this choice has the same probability in both
+directions and cancels from the ratio. If they share a mode ``m``, propose a split: anchor 1
+keeps ``m`` (becoming ``a``), anchor 2 starts ``b``, and the other runs of ``m`` (in a fixed order) join ``a`` or ``b`` with probability
 proportional to their predictive likelihood under each (sequential allocation, Dahl 2005); a demo
 keeps ``a`` / ``b`` active exactly when it uses them, and a demo with ``m`` active but unused gets
 one of {a}, {b}, {a, b} uniformly. Otherwise propose merging the anchors' modes ``a`` and ``b``;
@@ -71,27 +74,54 @@ def _runs(z: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
             np.concatenate(mode))
 
 
-def split_merge(ch) -> int:
+def split_merge_sweep(ch, n: int) -> int:
+    """``n`` split-merge proposals on the chain ``ch``; returns how many were accepted."""
+    acc = 0
+    cache = None
+    for _ in range(n):
+        if cache is None:
+            cache = _run_cache(ch)
+        if split_merge(ch, cache):
+            acc += 1
+            cache = None
+    return acc
+
+
+def _run_cache(ch) -> dict:
+    rd, rs, re, rm = _runs(ch.z)
+    Dall, off = ch.Dall, ch.off
+    p = Dall.shape[1]
+    ss = np.empty((len(rd), p, p))
+    for r in range(len(rd)):
+        blk = Dall[off[rd[r]] + rs[r]:off[rd[r]] + re[r]]
+        ss[r] = blk.T @ blk
+    cnt = (re - rs).astype(float)
+    return {"runs": (rd, rs, re, rm), "ss": ss, "n": cnt,
+            "ml": ch.data.prior.log_marginal_batch(ss, cnt)}
+
+
+def split_merge(ch, cache: dict | None = None) -> int:
     """One split-merge proposal on the chain ``ch`` (a ``sampler._Chain``); returns 1 when
     accepted (``ch.z`` and ``ch.F`` changed; ``ch.A``, ``ch.C`` hold placeholders to redraw)."""
     rng = ch.rng
     prior = ch.data.prior
-    off = ch.off
-    rd, rs, re, rm = _runs(ch.z)
+    cache = cache or _run_cache(ch)
+    rd, rs, re, rm = cache["runs"]
     R = len(rd)
     if R < 2:
         return 0
-    r1, r2 = rng.choice(R, size=2, replace=False)
-    Dall = ch.Dall
+    rss, rn, rml = cache["ss"], cache["n"], cache["ml"]
+    r1 = int(rng.integers(R))
+    sim = prior.log_marginal_batch(rss + rss[r1], rn + rn[r1]) - rml - rml[r1]
+    sim[r1] = -np.inf
+    w = np.exp((sim - sim.max()) / 10.0)
+    pr = 0.5 * w / w.sum() + 0.5 / (R - 1)
+    pr[r1] = 0.0
+    r2 = int(rng.choice(R, p=pr / pr.sum()))
 
-    def ss_of(idx: np.ndarray) -> tuple[np.ndarray, int]:
-        tot = np.zeros((Dall.shape[1], Dall.shape[1]))
-        n = 0
-        for r in idx:
-            blk = Dall[off[rd[r]] + rs[r]:off[rd[r]] + re[r]]
-            tot += blk.T @ blk
-            n += len(blk)
-        return tot, n
+    def ss_of(idx) -> tuple[np.ndarray, int]:
+        idx = list(idx)
+        return rss[idx].sum(axis=0), int(rn[idx].sum())
 
     def ml(ss: tuple[np.ndarray, int]) -> float:
         return prior.log_marginal_fast(ss[0], ss[1])

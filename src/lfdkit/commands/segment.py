@@ -1,0 +1,130 @@
+"""``lfdkit segment FILE.h5 --method NAME -o SEG.json``: segment a demo file with any segmenter.
+
+The options map onto the segmenter's constructor parameters where it has them
+(``--iters`` -> ``n_iter``, ``--chains`` -> ``n_chains``, ``--workers`` -> ``n_workers``,
+``--seed`` -> ``random_state``; ``--param key=value`` for any other, the value read as JSON when
+it parses). When every demo has ground truth (annotations ``"truth"``), the metrics of
+:mod:`lfdkit.segment.metrics` are printed too.
+"""
+
+from __future__ import annotations
+
+import inspect
+import json
+from pathlib import Path
+from typing import Any
+
+import typer
+
+from lfdkit.errors import LfdkitError
+
+_OPTION_PARAMS = {"iters": "n_iter", "chains": "n_chains", "workers": "n_workers",
+                  "seed": "random_state"}
+
+
+def _parse_params(pairs: list[str]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for p in pairs:
+        if "=" not in p:
+            raise LfdkitError(f"--param {p!r}: expected key=value")
+        k, v = p.split("=", 1)
+        try:
+            out[k.strip()] = json.loads(v)
+        except ValueError:
+            out[k.strip()] = v
+    return out
+
+
+def build_segmenter(method: str, options: dict[str, Any], extra: dict[str, Any],
+                    verbose: bool = False):
+    """The segmenter ``method`` with the given CLI options mapped onto its parameters."""
+    from lfdkit.segment.base import _REGISTRY, _load_builtin, get_segmenter
+
+    if method not in _REGISTRY:
+        _load_builtin()
+    if method not in _REGISTRY:
+        raise LfdkitError(f"unknown segmentation method {method!r}; known: {sorted(_REGISTRY)}")
+    module, cls = _REGISTRY[method].split(":")
+    import importlib
+
+    accepted = set(inspect.signature(getattr(importlib.import_module(module), cls)).parameters)
+    params: dict[str, Any] = {}
+    for opt, value in options.items():
+        if value is None:
+            continue
+        name = _OPTION_PARAMS[opt]
+        if name not in accepted:
+            raise LfdkitError(f"method {method!r} has no parameter {name!r} (--{opt}); it takes "
+                              f"{sorted(accepted)}")
+        params[name] = value
+    for k, v in extra.items():
+        if k not in accepted:
+            raise LfdkitError(f"method {method!r} has no parameter {k!r}; it takes "
+                              f"{sorted(accepted)}")
+        params[k] = v
+    if verbose and "verbose" in accepted:
+        params.setdefault("verbose", True)
+    try:
+        return get_segmenter(method, **params)
+    except TypeError as err:
+        raise LfdkitError(f"method {method!r}: {err}") from None
+
+
+def score(demos: list, segmentation, tol: int = 5) -> dict[str, float] | None:
+    """Metrics against the ground truth, or None when some demo has none."""
+    from lfdkit.segment import metrics
+
+    if not demos or any(not d.truth for d in demos):
+        return None
+    true = [metrics.labels_from_segments(d.truth, len(d)) for d in demos]
+    pred = [metrics.labels_from_segments(s, len(d))
+            for d, s in zip(demos, segmentation.segments, strict=True)]
+    out = metrics.summary(true, pred, tol)
+    tf = [metrics.frames_from_segments(d.truth, len(d)) for d in demos]
+    if any(f is not None for a in tf for f in a):
+        pf = [metrics.frames_from_segments(s, len(d))
+              for d, s in zip(demos, segmentation.segments, strict=True)]
+        if any(f is not None for a in pf for f in a):
+            out["frame_accuracy"] = metrics.frame_accuracy(tf, pf)
+    return out
+
+
+def segment(
+    file: Path = typer.Argument(..., help="An lfdkit HDF5 demo file."),
+    method: str = typer.Option(..., "--method", "-m", help="Segmenter (registry name)."),
+    output: Path = typer.Option(..., "-o", "--output", help="Segmentation JSON to write."),
+    iters: int = typer.Option(None, "--iters", help="MCMC iterations (n_iter)."),
+    chains: int = typer.Option(None, "--chains", help="Chains (n_chains)."),
+    workers: int = typer.Option(None, "--workers", help="Worker processes (n_workers)."),
+    seed: int = typer.Option(None, "--seed", help="Random seed (random_state)."),
+    param: list[str] = typer.Option([], "--param", help="Further parameter key=value."),
+    as_json: bool = typer.Option(False, "--json", help="Print JSON."),
+) -> None:
+    """Segment every demo of FILE with METHOD; write the segmentation; score it on ground truth."""
+    from lfdkit.data.store import DemoStore
+
+    store = DemoStore(file, create=False)
+    demos = [store.read(n) for n in store.names()]
+    if not demos:
+        raise LfdkitError(f"{file}: no demonstrations")
+    seg = build_segmenter(method, {"iters": iters, "chains": chains, "workers": workers,
+                                   "seed": seed}, _parse_params(param), verbose=not as_json)
+    result = seg.fit_segment(demos)
+    result.save(output)
+    scores = score(demos, result)
+    info = {k: v for k, v in result.info.items() if k not in ("trace", "features")}
+    summary = {"file": str(file), "method": method, "output": str(output),
+               "demos": len(demos), "segments": sum(len(s) for s in result.segments),
+               "labels": len(result.labels()), "metrics": scores, "info": info}
+    if as_json:
+        typer.echo(json.dumps(summary, indent=1, default=float))
+        return
+    typer.echo(f"{file}: {len(demos)} demos -> {summary['segments']} segments, "
+               f"{summary['labels']} labels ({method}); wrote {output}")
+    if scores:
+        typer.echo("  " + ", ".join(f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}"
+                                    for k, v in scores.items()))
+
+
+def register(app: typer.Typer) -> None:
+    app.command()(segment)

@@ -1,0 +1,111 @@
+"""Coordinate-frame assignment of segments (Niekum et al. 2012, Sec. IV-C; 2013, Sec. IV-B).
+
+For every segment label (a mode of the segmenter), the end points of its segments are expressed
+in every candidate frame (:func:`lfdkit.data.project`); the frame in which they cluster most
+tightly is the frame of that label, or ``"none"`` when even the tightest cluster is loose. The
+spread of a cluster of end points ``p_1..p_n`` (``(n, 3)``, metres) is its RMS radius
+``sqrt(mean_j |p_j - mean(p)|^2)``.
+
+>>> from lfdkit.data.synthetic import pick_and_place
+>>> from lfdkit.segment.base import Segmentation
+>>> demos = [pick_and_place(s) for s in range(4)]
+>>> seg = Segmentation("truth", [f"d{s}" for s in range(4)], [d.truth for d in demos])
+>>> out = assign_frames(demos, seg)
+>>> out.info["frames"]["reach"], out.info["frame_spread"]["reach"]["world"] > 0.05
+('cube', True)
+
+An object the hand carries stays at a fixed offset from it: a carried object's frame is as tight
+as the frame the motion heads for, and the tie goes to the frame listed first.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from lfdkit.data.demonstration import Demonstration
+from lfdkit.data.segment import Segment
+from lfdkit.data.taskspace import project
+from lfdkit.errors import LfdkitError
+from lfdkit.segment.base import Segmentation
+
+__all__ = ["assign_frames", "endpoint_spread"]
+
+
+def endpoint_spread(points: np.ndarray) -> float:
+    """RMS radius of ``points (n, k)`` about their mean (module docstring)."""
+    p = np.asarray(points, dtype=float)
+    if len(p) == 0:
+        return float("inf")
+    return float(np.sqrt(np.mean(np.sum((p - p.mean(axis=0)) ** 2, axis=1))))
+
+
+def assign_frames(demos: Sequence[Demonstration], segmentation: Segmentation, *,
+                  arm: str | None = None, frames: Sequence[str] | None = None,
+                  threshold: float = 0.05, min_segments: int = 2) -> Segmentation:
+    """A copy of ``segmentation`` with every segment's ``frame`` (and ``confidence``) set.
+
+    Parameters
+    ----------
+    demos : the segmented demos, in the order of ``segmentation.demos``.
+    segmentation : the segments to assign frames to.
+    arm : the arm whose end effector is used (default: the first arm of the first demo).
+    frames : candidate frames (default: the frames every demo has).
+    threshold : largest spread (metres) of a tight cluster; looser labels get ``"none"``.
+    min_segments : labels with fewer segments get ``"none"`` (one end point is always tight).
+
+    Returns
+    -------
+    The new :class:`Segmentation`; ``info["frames"]`` maps label -> frame and
+    ``info["frame_spread"]`` label -> {frame: spread}. ``confidence`` is
+    ``1 - best / second best spread`` (0 when ``"none"``).
+    """
+    demos = list(demos)
+    if len(demos) != len(segmentation):
+        raise LfdkitError(f"{len(demos)} demos for a segmentation of {len(segmentation)}")
+    if not demos:
+        return Segmentation(segmentation.method, [], [], dict(segmentation.info))
+    arm = arm or (demos[0].arms[0] if demos[0].arms else None)
+    if arm is None:
+        raise LfdkitError(f"demo {demos[0].name!r}: no ee_pose/<arm> channel to assign "
+                          "frames with")
+    if frames is None:
+        common = set(demos[0].frame_names())
+        for d in demos[1:]:
+            common &= set(d.frame_names())
+        frames = [f for f in demos[0].frame_names() if f in common]
+    frames = list(frames)
+    ends: dict[str | int, dict[str, list[np.ndarray]]] = {}
+    for demo, segs in zip(demos, segmentation.segments, strict=True):
+        if arm not in demo.arms:
+            raise LfdkitError(f"demo {demo.name!r}: no arm {arm!r} (has {demo.arms})")
+        ts = project(demo, frames)
+        for s in segs:
+            if not 0 < s.end <= len(demo):
+                raise LfdkitError(f"demo {demo.name!r}: segment [{s.start}, {s.end}) outside "
+                                  f"the demo's {len(demo)} frames")
+            per = ends.setdefault(s.label, {f: [] for f in frames})
+            for f in frames:
+                per[f].append(ts.position[arm][f][s.end - 1])
+    chosen: dict[str | int, str] = {}
+    conf: dict[str | int, float] = {}
+    spreads: dict[str, dict[str, float]] = {}
+    for label, per in ends.items():
+        sp = {f: endpoint_spread(np.array(v)) for f, v in per.items()}
+        spreads[str(label)] = sp
+        order = sorted(sp, key=sp.get)
+        n = len(next(iter(per.values()))) if per else 0
+        if not order or n < min_segments or sp[order[0]] > threshold:
+            chosen[label], conf[label] = "none", 0.0
+            continue
+        best = sp[order[0]]
+        second = sp[order[1]] if len(order) > 1 else float("inf")
+        chosen[label] = order[0]
+        conf[label] = float(1.0 - best / second) if np.isfinite(second) and second > 0 else 1.0
+    new = [[Segment(**{**s.__dict__, "frame": chosen[s.label], "confidence": conf[s.label]})
+            for s in segs] for segs in segmentation.segments]
+    info = dict(segmentation.info)
+    info["frames"] = {str(k): v for k, v in chosen.items()}
+    info["frame_spread"] = spreads
+    return Segmentation(segmentation.method, list(segmentation.demos), new, info)

@@ -1,0 +1,51 @@
+"""``lfdkit segment`` and ``lfdkit evaluate mocap6``."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from lfdkit.cli import main
+from lfdkit.data import DemoStore
+from lfdkit.segment.base import Segmentation
+from lfdkit.segment.bparhmm.synthetic import switching_ar
+
+MOCAP6 = Path(__file__).resolve().parents[3] / "shared" / "data" / "mocap6"
+
+
+@pytest.fixture
+def demo_file(tmp_path):
+    demos, _ = switching_ar(n_demos=2, n_steps=150, n_modes=3, seed=2)
+    path = tmp_path / "demos.h5"
+    store = DemoStore(path)
+    for d in demos:
+        store.append(d)
+    return path
+
+
+def test_segment_writes_json_and_scores_truth(demo_file, tmp_path, capsys):
+    out = tmp_path / "seg.json"
+    rc = main(["segment", str(demo_file), "--method", "bparhmm", "--iters", "30", "--seed", "1",
+               "-o", str(out), "--json"])
+    assert rc == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["demos"] == 2 and report["metrics"]["ari"] > 0.5
+    seg = Segmentation.load(out)
+    assert seg.method == "bparhmm" and len(seg) == 2
+
+
+def test_segment_errors_are_messages(demo_file, tmp_path, capsys):
+    rc = main(["segment", str(demo_file), "--method", "nope", "-o", str(tmp_path / "x.json")])
+    assert rc == 1 and "unknown segmentation method 'nope'" in capsys.readouterr().err
+    rc = main(["segment", str(demo_file), "--method", "bparhmm", "--param", "bogus=1",
+               "-o", str(tmp_path / "x.json")])
+    assert rc == 1 and "no parameter 'bogus'" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(not MOCAP6.is_dir(), reason=f"Mocap6 data not found at {MOCAP6}")
+def test_evaluate_mocap6_json(capsys):
+    rc = main(["evaluate", "mocap6", "--data", str(MOCAP6), "--iters", "3", "--chains", "1",
+               "--json"])
+    assert rc == 0
+    r = json.loads(capsys.readouterr().out)
+    assert 0.0 <= r["hamming"] <= 1.0 and r["modes"] >= 1 and r["true_behaviours"] == 12

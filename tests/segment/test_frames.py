@@ -1,0 +1,43 @@
+"""Frame assignment of segments (Niekum et al. 2012) on synthetic pick-and-place."""
+
+import pytest
+
+from lfdkit.data.synthetic import pick_and_place
+from lfdkit.errors import LfdkitError
+from lfdkit.segment.base import Segmentation
+from lfdkit.segment.frames import assign_frames, endpoint_spread
+
+
+@pytest.fixture(scope="module")
+def demos():
+    return [pick_and_place(s) for s in range(5)]
+
+
+def _truth(demos):
+    segs = [[s.__class__(s.start, s.end, s.label) for s in d.truth] for d in demos]
+    return Segmentation("truth", [f"d{i}" for i in range(len(demos))], segs)
+
+
+def test_tightest_frame_is_assigned(demos):
+    out = assign_frames(demos, _truth(demos))
+    assert out.info["frames"]["reach"] == "cube"
+    assert out.info["frames"]["descend"] == "cube"
+    for label in ("reach", "carry"):
+        sp = out.info["frame_spread"][label]
+        assert sp["world"] > 0.05 > min(sp.values())
+    for segs in out.segments:
+        assert all(s.frame in ("cube", "target", "world", "none") for s in segs)
+        assert all(0.0 <= s.confidence <= 1.0 for s in segs)
+
+
+def test_loose_clusters_get_none(demos):
+    out = assign_frames(demos, _truth(demos), threshold=1e-9)
+    assert set(out.info["frames"].values()) == {"none"}
+    one = assign_frames(demos[:1], _truth(demos[:1]))
+    assert set(one.info["frames"].values()) == {"none"}  # a single end point proves nothing
+
+
+def test_errors_and_spread(demos):
+    with pytest.raises(LfdkitError, match="2 demos"):
+        assign_frames(demos[:2], _truth(demos[:1]))
+    assert endpoint_spread([[0, 0, 0], [2, 0, 0]]) == pytest.approx(1.0)
