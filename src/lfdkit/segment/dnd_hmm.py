@@ -213,7 +213,8 @@ class DNDHMM(Segmenter):
         n, f = len(flat), len(self.frames_)
         # initialise: k-means on segment end points in every frame
         feats = np.concatenate([np.stack([o.x[j][-1] for o in flat]) for j in range(f)], 1)
-        km = KMeans(n_clusters=min(k, n), n_init=3,
+        n_distinct = len(np.unique(np.round(feats, 4), axis=0))
+        km = KMeans(n_clusters=max(1, min(k, n_distinct)), n_init=3,
                     random_state=int(rng.integers(2**31))).fit(feats)
         resp = np.full((n, k), 1e-3)
         resp[np.arange(n), km.labels_] = 1.0
@@ -282,11 +283,15 @@ class DNDHMM(Segmenter):
         else:
             self.frames_ = list(self.frames or demos[0].frame_names())
         self._seqs = self._observations(demos)
-        n_seg = sum(len(s) for s in self._seqs)
         n_points = sum(len(o.x[0]) for s in self._seqs for o in s)
         rng = np.random.default_rng(self.random_state)
+        ends = np.concatenate([np.stack([o.x[j][-1] for s in self._seqs for o in s])
+                               for j in range(len(self.frames_))], axis=1)
+        n_distinct = len(np.unique(np.round(ends, 4), axis=0))
         if self.n_states == "auto":
-            ks = list(range(self.k_range[0], min(self.k_range[1], n_seg) + 1))
+            # more states than distinct segment ends cannot be told apart
+            ks = list(range(self.k_range[0], max(self.k_range[0], min(self.k_range[1],
+                                                                        n_distinct)) + 1))
         else:
             ks = [int(self.n_states)]
         self.bic_ = {}

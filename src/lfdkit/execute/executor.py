@@ -1,0 +1,213 @@
+"""The reactive executor (Manschitz et al. 2020, Sec. 4.4): observe, classify, activate the
+node's primitives, command the controller, step the world; until success, an end node or a
+limit.
+
+The executor never imports a simulator. It states what it needs of a world as the
+:class:`World` protocol (``dt``, ``observe()``, ``step(command)``, ``success()``); a simulated
+task satisfies it structurally, and so can a real robot's adapter. Commands are built with
+``command_type`` (keyword fields ``pose, frame, control, force, gripper, arm``): the caller
+passes its world's command class (the simulator's :class:`lfdkit.sim.Command`); the default is
+:class:`Command` below, with the same fields.
+
+Each step, in the position primitive's frame ``F`` (pose ``X_F`` from the observed objects):
+the attractor integrates a reference ``(x_ref, v_ref)`` towards its goal (exact step,
+:meth:`AttractorMP.step`); the orientation primitive moves ``q_ref`` towards its goal; the
+command is the reference pose expressed in ``F``, the per-axis control modes of the primitive,
+its force targets on the force axes, and the hand's opening. The node's classifier picks the
+next node; a switch needs ``confirm_steps`` consecutive agreeing decisions (no chattering).
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from lfdkit.data import transforms as tf
+from lfdkit.data.demonstration import Demonstration
+from lfdkit.execute.primitives import build_primitive
+from lfdkit.structure.sequence_graph import END, SequenceGraph, state_features
+from lfdkit.structure.skill import Skill, SkillError
+
+__all__ = ["REASONS", "Command", "Rollout", "World", "execute"]
+
+REASONS = ("timeout", "stuck in a node", "classifier undecided", "controller saturated",
+           "ended without success")
+"""Why a rollout failed."""
+
+
+@runtime_checkable
+class World(Protocol):
+    """What the executor needs of a world (simulated or real)."""
+
+    @property
+    def dt(self) -> float: ...
+
+    def observe(self) -> Any: ...
+
+    def step(self, command: Any) -> Any: ...
+
+    def success(self) -> bool: ...
+
+
+@dataclass(frozen=True)
+class Command:
+    """A world-agnostic command with the fields the executor fills (see the module docstring)."""
+
+    pose: np.ndarray | None = None
+    frame: str = "world"
+    control: tuple[str, ...] = ("position", "position", "position")
+    force: np.ndarray | None = None
+    gripper: float | None = None
+    arm: str = "right"
+
+
+@dataclass
+class Rollout:
+    """What a run of a skill produced.
+
+    demo : the trajectory, as a Demonstration (source "teacher" is never used: "human" marks
+        nothing here; ``meta["source"]`` is "import" with ``meta["rollout"] = True``).
+    nodes : ``(node, time entered)`` in order.  success : whether the task succeeded.
+    reason : None on success, else one of :data:`REASONS`.  steps : control steps run.
+    """
+
+    demo: Demonstration | None
+    nodes: list[tuple[int, float]]
+    success: bool
+    reason: str | None
+    steps: int
+    info: dict[str, Any] = field(default_factory=dict)
+
+    def node_sequence(self) -> list[int]:
+        return [n for n, _ in self.nodes]
+
+
+def _frame_pose(frame, obs) -> np.ndarray:
+    if frame.kind == "world":
+        return tf.IDENTITY.copy()
+    parent = np.asarray(obs.objects[frame.parent], dtype=float)
+    return tf.compose(parent, np.asarray(frame.offset))
+
+
+def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
+            command_type: type | None = None, confirm_steps: int = 3,
+            stuck_factor: float = 4.0, min_stuck_seconds: float = 3.0,
+            undecided_probability: float = 0.4, undecided_seconds: float = 2.0,
+            saturation_error: float = 0.25, saturation_seconds: float = 1.5,
+            record: bool = True) -> Rollout:
+    """Run ``skill`` in ``world`` (already reset) and return the :class:`Rollout`.
+
+    Limits: ``max_seconds`` (default three times the longest demonstration); a node held longer
+    than ``max(stuck_factor * its longest demonstrated visit, min_stuck_seconds)``; the best
+    transition probability below ``undecided_probability`` for ``undecided_seconds``; the
+    reference more than ``saturation_error`` m from the hand for ``saturation_seconds``. The
+    loop always ends: every limit is finite.
+    """
+    if skill.kind != "sequence_graph":
+        raise SkillError(f"execute runs sequence-graph skills; this one is {skill.kind!r}")
+    command_type = command_type or Command
+    graph = SequenceGraph.from_dict(skill.structure)
+    mps = {e: {lab: build_primitive(e, d) for lab, d in m.items()}
+           for e, m in skill.primitives.items()}
+    frames = {f.name: f for f in skill.frames}
+    arm = skill.arm
+    dt = float(world.dt)
+    if max_seconds is None:
+        max_seconds = 3.0 * float(skill.meta.get("max_demo_seconds", 60.0))
+    max_steps = int(np.ceil(max_seconds / dt))
+
+    obs = world.observe()
+    tare = np.asarray(obs.wrench[arm], dtype=float).copy()
+    # frames a demo must declare: all but the world and the plain object frames
+    frame_objs = [f for f in frames.values() if f.kind != "world" and not (
+        f.kind == "object" and f.name == f.parent and np.allclose(f.offset, tf.IDENTITY))]
+
+    def features(o) -> np.ndarray:
+        ch = {k: np.asarray(v, dtype=float)[None] for k, v in o.channels().items()}
+        one = Demonstration(np.array([float(o.t)]), ch, frames=frame_objs)
+        return state_features(one, graph.frames_, arm, tare=tare)[0]
+
+    observations = [obs]
+    node = graph.start(features(obs))
+    t0 = float(obs.t)
+    nodes = [(node, 0.0)]
+    entered = 0.0
+    pending, count = None, 0
+    undecided_since = None
+    saturated_since = None
+    ee = np.asarray(obs.ee_pose[arm], dtype=float)
+    x_ref, v_ref, q_ref = ee[:3].copy(), np.zeros(3), ee[3:].copy()
+    success, reason, steps = False, "timeout", 0
+    for steps in range(1, max_steps + 1):  # noqa: B007 - read after the loop
+        now = float(obs.t) - t0
+        if world.success():
+            success, reason = True, None
+            break
+        nxt, prob = graph.decide(node, features(obs))
+        if prob < undecided_probability:
+            undecided_since = now if undecided_since is None else undecided_since
+            if now - undecided_since > undecided_seconds:
+                reason = "classifier undecided"
+                break
+        else:
+            undecided_since = None
+        if nxt != node:
+            count = count + 1 if nxt == pending else 1
+            pending = nxt
+            if count >= confirm_steps:
+                if nxt == END:
+                    success = bool(world.success())
+                    reason = None if success else "ended without success"
+                    break
+                node, entered, pending, count = nxt, now, None, 0
+                nodes.append((node, now))
+                ee = np.asarray(obs.ee_pose[arm], dtype=float)
+                x_ref, v_ref = ee[:3].copy(), np.zeros(3)
+        else:
+            pending, count = None, 0
+        limit = max(stuck_factor * graph.max_visit_.get(node, 1.0), min_stuck_seconds)
+        if now - entered > limit:
+            reason = "stuck in a node"
+            break
+        labels = graph.nodes_[node]
+        pos = mps["position"][labels["position"]]
+        fp = _frame_pose(frames[pos.frame_name], obs)
+        x_ref, v_ref = pos.attractor.step(x_ref, v_ref, dt, fp)
+        if "orientation" in labels:
+            ori = mps["orientation"][labels["orientation"]]
+            q_ref = ori.step(q_ref, dt, _frame_pose(frames[ori.frame_name], obs))
+        grip = mps["hand"][labels["hand"]].opening if "hand" in labels else None
+        target = tf.relative(fp, np.r_[x_ref, q_ref])
+        att = pos.attractor
+        cmd = command_type(pose=target, frame=pos.frame_name, control=tuple(att.modes_),
+                           force=np.asarray(att.force_target_, dtype=float), gripper=grip,
+                           arm=arm)
+        obs = world.step(cmd)
+        if record:
+            observations.append(obs)
+        err = float(np.linalg.norm(np.asarray(obs.ee_pose[arm])[:3] - x_ref))
+        on_position = all(m == "position" for m in att.modes_)
+        if on_position and err > saturation_error:
+            saturated_since = now if saturated_since is None else saturated_since
+            if now - saturated_since > saturation_seconds:
+                reason = "controller saturated"
+                break
+        else:
+            saturated_since = None
+    else:
+        success = bool(world.success())
+        reason = None if success else "timeout"
+    demo = None
+    if record:
+        chans = [o.channels() for o in observations]
+        t = np.array([float(o.t) for o in observations]) - t0
+        keep = np.r_[True, np.diff(t) > 0]
+        demo = Demonstration(t[keep], {k: np.stack([c[k] for c in chans])[keep]
+                                       for k in chans[0]},
+                             meta={"task": skill.task, "source": "import", "rollout": True,
+                                   "success": success})
+    visits = Counter(n for n, _ in nodes)
+    return Rollout(demo, nodes, success, reason, steps, {"visits": dict(visits)})

@@ -1,0 +1,85 @@
+"""The primitives a node activates, as the executor runs them.
+
+- position/force: an :class:`lfdkit.primitives.AttractorMP` (Manschitz et al. 2020, eq. 1)
+  whose goal is expressed in its frame, with per-axis position or force control;
+- orientation/torque: a goal rotation in its frame, approached along the geodesic at
+  ``rate`` (1/s): ``q <- slerp(q, q_goal, 1 - exp(-rate dt))``;
+- hand: a gripper opening in [0, 1].
+
+Each is stored as a dict of numbers (``{"type": ..., "frame": ..., ...}``);
+:func:`build_primitive` checks and builds one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from lfdkit.data import transforms as tf
+from lfdkit.primitives.attractor import AttractorMP
+
+__all__ = ["HandMP", "OrientationMP", "PositionMP", "build_primitive"]
+
+
+@dataclass
+class PositionMP:
+    frame_name: str
+    attractor: AttractorMP
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"type": "position", "frame": self.frame_name, "attractor": self.attractor.to_dict()}
+
+
+@dataclass
+class OrientationMP:
+    frame_name: str
+    goal: np.ndarray  # (4,) w x y z, relative to the frame
+    rate: float = 3.0
+
+    def goal_world(self, frame_pose: np.ndarray) -> np.ndarray:
+        return tf.compose(frame_pose, np.r_[0.0, 0.0, 0.0, self.goal])[3:]
+
+    def step(self, q: np.ndarray, dt: float, frame_pose: np.ndarray) -> np.ndarray:
+        g = self.goal_world(frame_pose)
+        if float(np.dot(q, g)) < 0.0:
+            g = -g
+        return tf.slerp([0.0, 1.0], np.stack([q, g]), [1.0 - np.exp(-self.rate * dt)])[0]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"type": "orientation", "frame": self.frame_name, "goal": self.goal.tolist(),
+                "rate": self.rate}
+
+
+@dataclass
+class HandMP:
+    opening: float
+    frame_name: str = "world"
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"type": "hand", "frame": self.frame_name, "opening": self.opening}
+
+
+def build_primitive(entity: str, d: dict[str, Any]) -> PositionMP | OrientationMP | HandMP:
+    """Build a primitive from its dict; ValueError / KeyError for a malformed one."""
+    kind = d["type"]
+    if kind != entity:
+        raise ValueError(f"type {kind!r} stored under entity {entity!r}")
+    if kind == "position":
+        return PositionMP(str(d["frame"]), AttractorMP.from_dict(d["attractor"]))
+    if kind == "orientation":
+        goal = np.asarray(d["goal"], dtype=float)
+        if goal.shape != (4,) or not np.all(np.isfinite(goal)) or abs(
+                np.linalg.norm(goal) - 1) > 1e-6:
+            raise ValueError(f"goal must be a unit quaternion, got {goal.tolist()}")
+        rate = float(d.get("rate", 3.0))
+        if not rate > 0:
+            raise ValueError(f"rate must be positive, got {rate}")
+        return OrientationMP(str(d["frame"]), goal, rate)
+    if kind == "hand":
+        opening = float(d["opening"])
+        if not 0.0 <= opening <= 1.0:
+            raise ValueError(f"opening {opening} is outside [0, 1]")
+        return HandMP(opening, str(d.get("frame", "world")))
+    raise ValueError(f"unknown primitive type {kind!r}")

@@ -1,0 +1,125 @@
+"""Learning a sequence-graph skill from demonstrations (Manschitz et al. 2020, Sec. 2-4).
+
+1. Segment each entity (position/force, orientation/torque, hand) with the DND-HMM
+   (:class:`lfdkit.segment.dnd_hmm.DNDHMM`), BIC choosing the number of primitives.
+2. Turn each state into a primitive: its frame, its target (the DND's mean) as the goal in that
+   frame, per-axis force or position control, the force target on force axes.
+3. Build the :class:`~lfdkit.structure.sequence_graph.SequenceGraph` from the three label
+   sequences and train its transition classifiers.
+
+The hand is a parallel-jaw gripper: a hand target below ``close_below`` of the widest opening
+seen commands closing (the fingers stop on the object, under their force limit), otherwise
+opening. Cylindrical frames: the goal is converted from ``(r, theta, h)`` to the frame's local
+Cartesian axes; force targets there are taken along those axes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from lfdkit.data.demonstration import Demonstration
+from lfdkit.errors import LfdkitError
+from lfdkit.primitives._common import SCHEMA_VERSION
+from lfdkit.primitives.attractor import AttractorMP
+from lfdkit.segment.dnd_hmm import DNDHMM
+from lfdkit.structure.sequence_graph import SequenceGraph
+from lfdkit.structure.skill import Skill
+
+__all__ = ["ENTITIES", "learn_sequence_graph", "per_sample_labels"]
+
+ENTITIES = ("position", "orientation", "hand")
+
+
+def per_sample_labels(segments, n: int) -> np.ndarray:
+    """Labels ``(n,)`` (strings) of samples covered by ``segments``; gaps take the previous."""
+    out = np.empty(n, dtype=object)
+    out[:] = None
+    for s in segments:
+        out[s.start:s.end] = str(s.label)
+    last = next((x for x in out if x is not None), "none")
+    for i in range(n):
+        if out[i] is None:
+            out[i] = last
+        last = out[i]
+    return out.astype(str)
+
+
+def learn_sequence_graph(demos: Sequence[Demonstration], *, task: str | None = None,
+                         arm: str | None = None, frames: Sequence[str] | None = None,
+                         k_range: tuple[int, int] = (1, 15), n_states: dict[str, int] | None
+                         = None, n_restarts: int = 3, classifier: str = "logistic",
+                         attractor_alpha: float = 6.0, orientation_rate: float = 3.0,
+                         close_below: float = 0.9, random_state: int = 0,
+                         progress: Any = None) -> Skill:
+    """Learn a :class:`~lfdkit.structure.skill.Skill` of kind "sequence_graph" (see module)."""
+    demos = list(demos)
+    if not demos:
+        raise LfdkitError("learn: no demonstrations")
+    arm = arm or demos[0].arms[0]
+    frames = list(frames or demos[0].frame_names())
+    task = task or demos[0].task or "unknown"
+    labels = [dict() for _ in demos]
+    prims: dict[str, dict[str, dict]] = {}
+    goals: dict[str, dict[str, np.ndarray]] = {"position": {}}
+    info: dict[str, Any] = {}
+    max_open = max(float(d.channel(f"gripper/{arm}").max()) for d in demos
+                   if f"gripper/{arm}" in d.channels) if any(
+        f"gripper/{arm}" in d.channels for d in demos) else 1.0
+    for entity in ENTITIES:
+        if entity == "hand" and f"gripper/{arm}" not in demos[0].channels:
+            for lab, d in zip(labels, demos, strict=True):
+                lab[entity] = np.full(len(d), "hand_open")
+            prims[entity] = {"hand_open": {"type": "hand", "frame": "world", "opening": 1.0}}
+            continue
+        fixed = (n_states or {}).get(entity)
+        hmm = DNDHMM(entity=entity, arm=arm, frames=frames, n_restarts=n_restarts,
+                     k_range=k_range, n_states=fixed if fixed else "auto",
+                     random_state=random_state)
+        seg = hmm.fit_segment(demos)
+        if progress is not None:
+            progress(entity, hmm)
+        info[entity] = hmm.info()
+        for lab, d, segs in zip(labels, demos, seg.segments, strict=True):
+            lab[entity] = per_sample_labels(segs, len(d))
+        prims[entity] = {}
+        for mp in hmm.mps_:
+            target = np.asarray(mp["target"], dtype=float)
+            fname = mp["frame"]
+            if entity == "position":
+                goal = target[:3].copy()
+                goals["position"][mp["label"]] = goal.copy()  # in the features' coordinates
+                if demos[0].frame(fname).cylindrical:
+                    r, th, h = goal
+                    goal = np.array([r * np.cos(th), r * np.sin(th), h])
+                modes = tuple(mp["control"])
+                force = np.where(np.array(modes) == "force", target[3:6], 0.0)
+                att = {"type": "AttractorMP", "version": SCHEMA_VERSION,
+                       "params": {"alpha": attractor_alpha, "beta": None, "frame": None,
+                                  "modes": list(modes)},
+                       "goal": goal, "force_target": force, "modes_": list(modes),
+                       "duration": 1.0}
+                AttractorMP.from_dict(att)  # validates
+                prims[entity][mp["label"]] = {"type": "position", "frame": fname,
+                                              "attractor": att}
+            elif entity == "orientation":
+                q = Rotation.from_rotvec(target[:3]).as_quat(scalar_first=True)
+                prims[entity][mp["label"]] = {"type": "orientation", "frame": fname,
+                                              "goal": q.tolist(), "rate": orientation_rate}
+            else:
+                opening = 0.0 if target[0] < close_below * max_open else 1.0
+                prims[entity][mp["label"]] = {"type": "hand", "frame": "world",
+                                              "opening": opening}
+    graph = SequenceGraph(entities=ENTITIES, classifier=classifier, random_state=random_state)
+    mp_frames = {e: {lab: d["frame"] for lab, d in m.items()} for e, m in prims.items()}
+    graph.fit(demos, labels, frames, arm, mp_frames, goals)
+    frame_objs = [demos[0].frame(f) for f in frames]
+    meta = {"method": "dnd", "demos": len(demos),
+            "demo_seeds": [d.meta.get("seed") for d in demos],
+            "max_demo_seconds": max(d.duration for d in demos), "segmentation": info}
+    skill = Skill("sequence_graph", task, arm, frame_objs, prims, graph.to_dict(), meta)
+    skill.check()
+    return skill

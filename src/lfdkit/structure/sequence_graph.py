@@ -1,0 +1,360 @@
+"""The sequence graph of Manschitz et al. 2020 (Sec. 4): nodes that each activate one
+position/force, one orientation/torque and one hand primitive, and per node a classifier that
+decides at every control step whether to stay or which successor to move to.
+
+Building it. Each entity's segmentation labels every sample of a demo with a primitive; the
+triple ``(position MP, orientation MP, hand MP)`` over time, with runs shorter than
+``min_node_seconds`` absorbed into the run before them (the entities' boundaries never fall on
+exactly the same sample), is the demo's node sequence. Distinct triples are nodes; consecutive
+nodes are edges, so a repeated sub-task becomes a loop rather than a fixed sequence.
+
+Transition classifiers. For node ``n`` the samples of each visit are labelled ``n`` (stay),
+except its end, labelled with the node that followed (or :data:`END` when the demo ended there):
+the rest after the visit's last motion, and at least its last ``switch_seconds`` -- the states
+in which the teacher moved on. (Labelling only the last instants would give the same resting
+state both labels: a person pauses before moving on.) The feature state (:func:`state_features`)
+is the end effector's position in every frame, the tared wrist force and the hand. Each node's
+classifier sees the offset from its own position primitive's goal, in that primitive's frame,
+and the log of its length (so that "at the goal", a ball, is a single threshold), the wrench and
+the hand, standardised. With few demonstrations, positions in unrelated frames correlate with
+the labels by chance and the classifier then fires in the wrong place; and a linear classifier
+on raw positions cannot say "near the goal" when demonstrations approach it from different
+sides. A logistic regression (scikit-learn) is the default; a k-nearest-neighbour classifier is
+the alternative; both are saved as arrays, no pickle. The start node is chosen the same way from
+the demos' first samples when they start differently.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from sklearn.linear_model import LogisticRegression
+from sklearn.neighbors import KNeighborsClassifier
+
+from lfdkit.data.demonstration import Demonstration
+from lfdkit.data.taskspace import project
+from lfdkit.errors import LfdkitError
+from lfdkit.segment.zvc import entity_signals, tare_wrench
+
+__all__ = ["CLASSIFIERS", "END", "SequenceGraph", "state_features"]
+
+END = -1
+"""The pseudo-node a transition classifier predicts when the task is done."""
+
+CLASSIFIERS = ("logistic", "knn")
+
+
+def state_features(demo: Demonstration, frames: Sequence[str], arm: str, *,
+                   tare: np.ndarray | None = None) -> np.ndarray:
+    """The feature state ``(T, 3 * len(frames) + 4)``: position in every frame (m; cylindrical
+    frames as r, theta, h), the wrist force in the world (N) relative to ``tare`` (default: the
+    demo's first 0.2 s), and the gripper opening."""
+    if tare is None:
+        demo = tare_wrench(demo)
+    else:
+        demo = demo.copy()
+        key = f"wrench/{arm}"
+        if key in demo.channels:
+            demo.channels[key] = demo.channels[key] - tare
+    ts = project(demo, list(frames))
+    parts = [ts.position[arm][f] for f in frames]
+    w = ts.wrench.get(arm, {}).get("world")
+    parts.append(np.zeros((len(demo), 3)) if w is None else w[:, :3])
+    parts.append(ts.hand.get(arm, np.ones((len(demo), 1))))
+    return np.concatenate(parts, axis=1)
+
+
+def _moving(demo: Demonstration, arm: str) -> np.ndarray:
+    """Per sample, whether the hand moves (the ZVC's rest thresholds on each entity)."""
+    sig, _ = entity_signals(demo, arm)
+    thresholds = {"position": 0.01, "orientation": 0.05, "hand": 0.2}
+    out = np.zeros(len(demo), dtype=bool)
+    for entity, (_, vel) in sig.items():
+        out |= np.linalg.norm(vel[:, :3], axis=1) > thresholds[entity]
+    return out
+
+
+class _Fitted:
+    """A transition classifier as plain arrays (logistic regression or k-NN)."""
+
+    def __init__(self, kind: str, classes: np.ndarray, arrays: dict[str, np.ndarray]):
+        self.kind = kind
+        self.classes = np.asarray(classes, dtype=int)
+        self.arrays = {k: np.asarray(v, dtype=float) for k, v in arrays.items()}
+
+    def proba(self, x: np.ndarray) -> np.ndarray:
+        """Class probabilities ``(n, n_classes)`` of standardised features ``x (n, d)``."""
+        x = np.atleast_2d(x)
+        if len(self.classes) == 1:
+            return np.ones((len(x), 1))
+        if self.kind == "logistic":
+            z = x @ self.arrays["coef"].T + self.arrays["intercept"]
+            if z.shape[1] == 1:  # binary: sklearn keeps one row, for classes[1]
+                p1 = 1.0 / (1.0 + np.exp(-z[:, 0]))
+                return np.stack([1.0 - p1, p1], axis=1)
+            z = z - z.max(axis=1, keepdims=True)
+            e = np.exp(z)
+            return e / e.sum(axis=1, keepdims=True)
+        # k-NN: the share of each class among the k nearest training samples
+        train, labels = self.arrays["x"], self.arrays["y"].astype(int)
+        k = int(self.arrays["k"][0])
+        d2 = ((x[:, None, :] - train[None]) ** 2).sum(-1)
+        nearest = np.argsort(d2, axis=1)[:, :k]
+        votes = labels[nearest]
+        return np.stack([(votes == c).mean(axis=1) for c in self.classes], axis=1)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": self.kind, "classes": self.classes.copy(), **{
+            f"array_{k}": v.copy() for k, v in self.arrays.items()}}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> _Fitted:
+        arrays = {k[len("array_"):]: v for k, v in d.items() if k.startswith("array_")}
+        if d["kind"] not in CLASSIFIERS:
+            raise ValueError(f"unknown classifier kind {d['kind']!r}")
+        return cls(d["kind"], d["classes"], arrays)
+
+
+class SequenceGraph:
+    """Nodes of primitive triples with per-node transition classifiers (module docstring).
+
+    Parameters
+    ----------
+    entities : the entities whose primitives make a node, in order.
+    classifier : "logistic" (default, C = ``C``) or "knn" (``n_neighbors``).
+    min_node_seconds : runs of a triple shorter than this are absorbed.
+    switch_seconds : the end of each visit labelled with its successor.
+    random_state : seed of the classifiers' solvers.
+
+    Attributes
+    ----------
+    nodes_ : list of dicts entity -> primitive label.  edges_ : {(i, j): count}.
+    start_nodes_ : the demos' first nodes.  visits_ : per demo, ``(node, start, end)`` runs.
+    classifiers_ : node -> transition classifier.  mean_, scale_ : feature standardisation.
+    max_visit_ : node -> longest visit in the demos, s.
+    """
+
+    def __init__(self, *, entities: Sequence[str] = ("position", "orientation", "hand"),
+                 classifier: str = "logistic", C: float = 1.0, n_neighbors: int = 5,
+                 min_node_seconds: float = 0.15, switch_seconds: float = 0.2,
+                 random_state: int | None = 0) -> None:
+        self.entities = entities
+        self.classifier = classifier
+        self.C = C
+        self.n_neighbors = n_neighbors
+        self.min_node_seconds = min_node_seconds
+        self.switch_seconds = switch_seconds
+        self.random_state = random_state
+
+    # ----------------------------------------------------------------- build
+    def _runs(self, labels: dict[str, np.ndarray], t: np.ndarray) -> list[tuple[tuple, int, int]]:
+        n = len(t)
+        triples = list(zip(*(labels[e] for e in self.entities), strict=True))
+        runs: list[list] = []
+        for i, tr in enumerate(triples):
+            if runs and runs[-1][0] == tr:
+                runs[-1][2] = i + 1
+            else:
+                runs.append([tr, i, i + 1])
+        merged: list[list] = []
+        for r in runs:
+            short = t[r[2] - 1] - t[r[1]] < self.min_node_seconds
+            if merged and short:
+                merged[-1][2] = r[2]
+            elif merged and merged[-1][0] == r[0]:
+                merged[-1][2] = r[2]
+            else:
+                merged.append(r)
+        if len(merged) > 1 and t[merged[0][2] - 1] - t[0] < self.min_node_seconds:
+            merged[1][1] = 0
+            merged.pop(0)
+        assert merged[-1][2] == n
+        return [(tuple(r[0]), r[1], r[2]) for r in merged]
+
+    def fit(self, demos: Sequence[Demonstration], labels: Sequence[dict[str, np.ndarray]],
+            frames: Sequence[str], arm: str,
+            mp_frames: dict[str, dict[str, str]] | None = None,
+            mp_goals: dict[str, dict[str, np.ndarray]] | None = None) -> SequenceGraph:
+        """Build from demos and, per demo, each entity's per-sample primitive labels ``(T,)``.
+
+        ``mp_frames`` (entity -> label -> frame) restricts each node's classifier to the
+        position in its own position primitive's frame (plus wrench and hand; default: every
+        frame), and ``mp_goals`` (entity -> label -> goal in that frame's coordinates) centres
+        it on the primitive's goal (default: the origin).
+        """
+        if self.classifier not in CLASSIFIERS:
+            raise LfdkitError(f"unknown classifier {self.classifier!r}; use one of "
+                              f"{CLASSIFIERS}")
+        if len(demos) != len(labels) or not demos:
+            raise LfdkitError(f"{len(demos)} demos but {len(labels)} label sets")
+        self.frames_ = list(frames)
+        self.arm_ = arm
+        index: dict[tuple, int] = {}
+        self.nodes_: list[dict[str, str]] = []
+        self.visits_ = []
+        feats = []
+        for demo, lab in zip(demos, labels, strict=True):
+            for e in self.entities:
+                if len(lab[e]) != len(demo):
+                    raise LfdkitError(f"demo {demo.name}: {len(lab[e])} {e} labels for "
+                                      f"{len(demo)} samples")
+            runs = []
+            for triple, a, b in self._runs(lab, demo.t):
+                if triple not in index:
+                    index[triple] = len(self.nodes_)
+                    self.nodes_.append(dict(zip(self.entities, map(str, triple), strict=True)))
+                runs.append((index[triple], a, b))
+            self.visits_.append(runs)
+            feats.append(state_features(demo, self.frames_, arm))
+        allx = np.concatenate(feats)
+        self.mean_ = allx.mean(axis=0)
+        self.scale_ = np.where(allx.std(axis=0) > 1e-9, allx.std(axis=0), 1.0)
+        self.edges_: dict[tuple[int, int], int] = {}
+        self.start_nodes_ = [runs[0][0] for runs in self.visits_]
+        self.max_visit_: dict[int, float] = {}
+        samples: dict[int, tuple[list, list]] = {i: ([], []) for i in range(len(self.nodes_))}
+        for demo, runs, x in zip(demos, self.visits_, feats, strict=True):
+            xs = x
+            moving = _moving(demo, arm)
+            for k, (node, a, b) in enumerate(runs):
+                nxt = runs[k + 1][0] if k + 1 < len(runs) else END
+                self.edges_[(node, nxt)] = self.edges_.get((node, nxt), 0) + 1
+                dur = float(demo.t[b - 1] - demo.t[a])
+                self.max_visit_[node] = max(self.max_visit_.get(node, 0.0), dur)
+                # the teacher moved on once at rest: label the final rest (and at least the
+                # last switch_seconds) with the successor
+                last = int(np.searchsorted(demo.t, demo.t[b - 1] - self.switch_seconds))
+                moving_idx = np.flatnonzero(moving[a:b])
+                settled = a + int(moving_idx[-1]) + 1 if moving_idx.size else a
+                cut = min(settled, last)
+                cut = min(max(cut, a + 1), b - 1) if b - a > 1 else a
+                samples[node][0].append(xs[a:b])
+                samples[node][1].append(np.r_[np.full(cut - a, node), np.full(b - cut, nxt)])
+        nf = len(self.frames_)
+        self.columns_ = {}
+        self.goals_ = {}
+        for i, node in enumerate(self.nodes_):
+            if mp_frames is None or "position" not in node:
+                used = list(range(nf))
+            else:
+                own = mp_frames.get("position", {}).get(node["position"])
+                used = [k for k, f in enumerate(self.frames_) if f == own] or list(range(nf))
+            self.columns_[i] = np.array([3 * k + c for k in used for c in range(3)], dtype=int)
+            goal = None
+            if mp_goals is not None and "position" in node and len(used) == 1:
+                goal = mp_goals.get("position", {}).get(node["position"])
+            self.goals_[i] = (np.zeros(len(self.columns_[i])) if goal is None
+                              else np.asarray(goal, dtype=float)[:3])
+        self.node_scaling_ = {}
+        self.classifiers_ = {}
+        for i, (xs_list, ys_list) in samples.items():
+            z = self._expand(i, np.concatenate(xs_list))
+            mu, sd = z.mean(axis=0), z.std(axis=0)
+            self.node_scaling_[i] = (mu, np.where(sd > 1e-9, sd, 1.0))
+            self.classifiers_[i] = self._train((z - mu) / self.node_scaling_[i][1],
+                                               np.concatenate(ys_list))
+        starts = sorted(set(self.start_nodes_))
+        if len(starts) > 1:
+            x0 = np.stack([(f[0] - self.mean_) / self.scale_ for f in feats])
+            self.start_classifier_ = self._train(x0, np.array(self.start_nodes_))
+        else:
+            self.start_classifier_ = _Fitted("logistic", np.array(starts), {})
+        return self
+
+    def _expand(self, node: int, x: np.ndarray) -> np.ndarray:
+        """Node ``node``'s classifier input from raw feature states ``x (n, d)``: the offset
+        ``e`` from its primitive's goal in its own frame and ``log(|e| + 1 mm)`` (so that "at
+        the goal", a ball, is one threshold, resolved to millimetres), then wrench and hand."""
+        x = np.atleast_2d(x)
+        d = x[:, self.columns_[node]] - np.resize(self.goals_[node], len(self.columns_[node]))
+        dist = np.log(np.linalg.norm(d, axis=1, keepdims=True) + 1e-3)
+        return np.concatenate([d, dist, x[:, -4:]], axis=1)
+
+    def _train(self, x: np.ndarray, y: np.ndarray) -> _Fitted:
+        classes = np.unique(y)
+        if len(classes) == 1:
+            return _Fitted(self.classifier, classes, {})
+        if self.classifier == "knn":
+            k = min(self.n_neighbors, len(y))
+            KNeighborsClassifier(n_neighbors=k).fit(x, y)  # validates the input
+            return _Fitted("knn", classes, {"x": x, "y": y.astype(float), "k": np.array([k])})
+        clf = LogisticRegression(C=self.C, max_iter=2000, random_state=self.random_state)
+        clf.fit(x, y)
+        return _Fitted("logistic", clf.classes_, {"coef": clf.coef_, "intercept": clf.intercept_})
+
+    # --------------------------------------------------------------- decide
+    def successors(self, node: int) -> list[int]:
+        return sorted({j for (i, j) in self.edges_ if i == node})
+
+    def standardise(self, x: np.ndarray) -> np.ndarray:
+        return (np.asarray(x, dtype=float) - self.mean_) / self.scale_
+
+    def start(self, x: np.ndarray) -> int:
+        """The start node for the feature state ``x (d,)`` of the first observation."""
+        clf = self.start_classifier_
+        return int(clf.classes[int(np.argmax(clf.proba(self.standardise(x))[0]))])
+
+    def decide(self, node: int, x: np.ndarray) -> tuple[int, float]:
+        """The node to be in next (``node`` itself, a successor or :data:`END`) and its
+        probability, for the feature state ``x (d,)``."""
+        clf = self.classifiers_[node]
+        mu, sd = self.node_scaling_[node]
+        p = clf.proba((self._expand(node, x) - mu) / sd)[0]
+        j = int(np.argmax(p))
+        return int(clf.classes[j]), float(p[j])
+
+    # ------------------------------------------------------------ serialise
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "params": {"entities": list(self.entities), "classifier": self.classifier,
+                       "C": self.C, "n_neighbors": self.n_neighbors,
+                       "min_node_seconds": self.min_node_seconds,
+                       "switch_seconds": self.switch_seconds,
+                       "random_state": self.random_state},
+            "frames": list(self.frames_), "arm": self.arm_, "nodes": self.nodes_,
+            "edges": [[i, j, c] for (i, j), c in sorted(self.edges_.items())],
+            "start_nodes": list(self.start_nodes_),
+            "visits": [[list(v) for v in runs] for runs in self.visits_],
+            "max_visit": {str(k): v for k, v in self.max_visit_.items()},
+            "mean": self.mean_.copy(), "scale": self.scale_.copy(),
+            "classifiers": {str(k): c.to_dict() for k, c in self.classifiers_.items()},
+            "columns": {str(k): c.copy() for k, c in self.columns_.items()},
+            "goals": {str(k): g.copy() for k, g in self.goals_.items()},
+            "node_scaling": {str(k): [m.copy(), v.copy()] for k, (m, v) in
+                             self.node_scaling_.items()},
+            "start_classifier": self.start_classifier_.to_dict(),
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> SequenceGraph:
+        g = cls(**d["params"])
+        g.frames_ = [str(f) for f in d["frames"]]
+        g.arm_ = str(d["arm"])
+        g.nodes_ = [{str(k): str(v) for k, v in n.items()} for n in d["nodes"]]
+        g.edges_ = {(int(i), int(j)): int(c) for i, j, c in d["edges"]}
+        g.start_nodes_ = [int(s) for s in d["start_nodes"]]
+        g.visits_ = [[tuple(int(x) for x in v) for v in runs] for runs in d["visits"]]
+        g.max_visit_ = {int(k): float(v) for k, v in d["max_visit"].items()}
+        g.mean_ = np.asarray(d["mean"], dtype=float)
+        g.scale_ = np.asarray(d["scale"], dtype=float)
+        g.classifiers_ = {int(k): _Fitted.from_dict(c) for k, c in d["classifiers"].items()}
+        g.start_classifier_ = _Fitted.from_dict(d["start_classifier"])
+        g.columns_ = {int(k): np.asarray(c, dtype=int) for k, c in d["columns"].items()}
+        g.goals_ = {int(k): np.asarray(v, dtype=float) for k, v in d["goals"].items()}
+        g.node_scaling_ = {int(k): (np.asarray(m, dtype=float), np.asarray(v, dtype=float))
+                           for k, (m, v) in d["node_scaling"].items()}
+        width = len(g.mean_)
+        for k, c in g.columns_.items():
+            if c.size == 0 or c.min() < 0 or c.max() >= width:
+                raise ValueError(f"columns of node {k} fall outside the {width} features")
+        n = len(g.nodes_)
+        for (i, j) in g.edges_:
+            if not (0 <= i < n and (j == END or 0 <= j < n)):
+                raise ValueError(f"edge ({i}, {j}) names a node outside 0..{n - 1}")
+        if set(g.classifiers_) != set(range(n)):
+            raise ValueError(f"classifiers for nodes {sorted(g.classifiers_)}, expected 0..{n-1}")
+        if g.mean_.shape != g.scale_.shape:
+            raise ValueError("mean and scale differ in shape")
+        return g

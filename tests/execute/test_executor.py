@@ -1,0 +1,88 @@
+import json
+
+import numpy as np
+import pytest
+from _point_world import PointWorld, teach
+
+from lfdkit.execute import execute
+from lfdkit.structure import Skill, SkillError
+from lfdkit.structure.learn import learn_sequence_graph
+
+
+@pytest.fixture(scope="module")
+def skill():
+    demos = [teach(s) for s in range(5)]
+    return learn_sequence_graph(demos, k_range=(1, 4), n_restarts=2, random_state=0)
+
+
+def test_two_mp_skill_structure(skill):
+    from lfdkit.structure import SequenceGraph
+
+    g = SequenceGraph.from_dict(skill.structure)
+    assert len(skill.primitives["position"]) == 2
+    frames = sorted(p["frame"] for p in skill.primitives["position"].values())
+    assert frames == ["a", "b"]
+    assert len(g.nodes_) == 2
+    first = g.start_nodes_[0]
+    assert set(g.start_nodes_) == {first}
+    second = [j for (i, j) in g.edges_ if i == first][0]
+    assert g.successors(second) == [-1]
+
+
+def test_replays_on_new_layouts(skill):
+    for seed in range(100, 110):
+        w = PointWorld()
+        w.reset(seed)
+        r = execute(skill, w)
+        assert r.success, (seed, r.reason, r.node_sequence())
+        assert r.reason is None and len(r.node_sequence()) == 2
+        r.demo.validate()
+        assert np.linalg.norm(r.demo.channels["ee_pose/right"][-1, :3] - w.goal("b")) < 0.015
+
+
+def test_save_load_replay_identical(skill, tmp_path):
+    skill.save(tmp_path / "skill")
+    back = Skill.load(tmp_path / "skill")
+    runs = []
+    for s in (skill, back):
+        w = PointWorld()
+        w.reset(7)
+        runs.append(execute(s, w))
+    assert runs[0].node_sequence() == runs[1].node_sequence()
+    assert np.array_equal(runs[0].demo.channels["ee_pose/right"],
+                          runs[1].demo.channels["ee_pose/right"])
+
+
+def test_hand_edited_skill_fails_naming_the_field(skill, tmp_path):
+    path = skill.save(tmp_path / "skill")
+    doc = json.loads((path / "skill.json").read_text())
+    label = next(iter(doc["primitives"]["hand"]))
+    doc["primitives"]["hand"][label]["opening"] = 3.0
+    (path / "skill.json").write_text(json.dumps(doc))
+    with pytest.raises(SkillError, match=f"primitives.hand.{label}"):
+        Skill.load(path)
+    doc["skill_schema"] = 99
+    (path / "skill.json").write_text(json.dumps(doc))
+    with pytest.raises(SkillError, match="schema 99 is newer"):
+        Skill.load(path)
+    (path / "skill.json").write_text("{not json")
+    with pytest.raises(SkillError, match="not valid JSON"):
+        Skill.load(path)
+    with pytest.raises(SkillError, match="not a skill directory"):
+        Skill.load(tmp_path / "nothing")
+
+
+def test_timeout_is_reported_and_never_hangs(skill):
+    class Frozen(PointWorld):
+        def step(self, cmd):  # the hand never moves
+            self.t += self.dt
+            return self.observe()
+
+    w = Frozen()
+    w.reset(3)
+    r = execute(skill, w, max_seconds=2.0, min_stuck_seconds=10.0)
+    assert not r.success and r.reason == "timeout"
+    assert r.steps <= int(np.ceil(2.0 / w.dt))
+    w.reset(3)
+    r = execute(skill, w, max_seconds=30.0, min_stuck_seconds=1.0, stuck_factor=0.1)
+    assert r.reason == "stuck in a node"
