@@ -201,7 +201,8 @@ if USE_NUMBA:
 
 
 def _args(L: np.ndarray, eta: np.ndarray, act: np.ndarray):
-    return (np.ascontiguousarray(L, dtype=np.float64), np.ascontiguousarray(eta, dtype=np.float64),
+    # L may be a strided view (a column block of the sampler's buffer): numba takes it as is
+    return (np.asarray(L, dtype=np.float64), np.ascontiguousarray(eta, dtype=np.float64),
             np.ascontiguousarray(act, dtype=np.int64))
 
 

@@ -105,13 +105,14 @@ class ChainResult:
 
 
 def loglik_matrix(D: np.ndarray, A: np.ndarray, C: np.ndarray, d: int,
-                  chunk: int = 8192) -> np.ndarray:
+                  chunk: int = 8192, out: np.ndarray | None = None) -> np.ndarray:
     """Per-frame log-likelihood ``(n, K)`` of rows ``D = [Y X] (n, d + m)`` under modes
     ``A (K, d, m)``, ``chol(Sigma) C (K, d, d)``: ``log N(y_t; A_k x_t, Sigma_k)``.
 
     With ``W_k = C_k^-1`` the whitened residual ``W_k (y - A_k x)`` is
     ``[y x] [W_k'; -(W_k A_k)']``,
-    so all modes take one matrix product (computed in chunks of rows to bound memory).
+    so all modes take one matrix product (computed in chunks of rows to bound memory). ``out``
+    ``(n, K)``, when given, receives the result.
     """
     K = A.shape[0]
     n = D.shape[0]
@@ -126,7 +127,7 @@ def loglik_matrix(D: np.ndarray, A: np.ndarray, C: np.ndarray, d: int,
         half_logdet[k] = np.sum(np.log(np.diag(C[k])))
     B = np.concatenate(blocks, axis=1)  # (d + m, K d)
     const = -half_logdet - 0.5 * d * _LOG2PI
-    out = np.empty((n, K))
+    out = np.empty((n, K)) if out is None else out
     for s in range(0, n, chunk):
         Z = D[s:s + chunk] @ B
         Z *= Z
@@ -162,9 +163,31 @@ class _Chain:
                 self.F[i, k] = True
                 zi[edges[b]:edges[b + 1]] = k
             self.z.append(zi)
-        self.L = loglik_matrix(self.Dall, self.A, self.C, d)
+        self._Lbuf = np.empty((len(self.Dall), 0))
+        self._compute_L()
 
     # -------------------------------------------------------------- bookkeeping
+    @property
+    def L(self) -> np.ndarray:
+        """``(n_total, K)`` per-frame log-likelihood of every mode: a view of a buffer with
+        spare columns, so that births and deaths do not copy it."""
+        return self._Lbuf[:, :self.A.shape[0]]
+
+    def _compute_L(self) -> None:
+        K = self.A.shape[0]
+        if self._Lbuf.shape[1] < K:
+            self._Lbuf = np.empty((len(self.Dall), max(16, 2 * K)))
+        loglik_matrix(self.Dall, self.A, self.C, self.data.d, out=self._Lbuf[:, :K])
+
+    def _push_L(self, col: np.ndarray) -> None:
+        """Store the column of the mode just appended (``A`` already has it)."""
+        K = self.A.shape[0]
+        if self._Lbuf.shape[1] < K:
+            buf = np.empty((len(self.Dall), max(16, 2 * K)))
+            buf[:, :K - 1] = self._Lbuf[:, :K - 1]
+            self._Lbuf = buf
+        self._Lbuf[:, K - 1] = col
+
     def _prior_eta(self, shape: tuple[int, ...]) -> np.ndarray:
         return self.rng.gamma(self.gamma, 1.0, size=shape)
 
@@ -187,10 +210,11 @@ class _Chain:
         return K
 
     def _remove_feature(self, k: int) -> None:
+        K = self.A.shape[0]
+        self._Lbuf[:, k:K - 1] = self._Lbuf[:, k + 1:K]
         self.A = np.delete(self.A, k, axis=0)
         self.C = np.delete(self.C, k, axis=0)
         self.F = np.delete(self.F, k, axis=1)
-        self.L = np.delete(self.L, k, axis=1)
         for j in range(self.N):
             self.eta[j] = np.delete(np.delete(self.eta[j], k, axis=0), k, axis=1)
             zj = self.z[j]
@@ -269,8 +293,7 @@ class _Chain:
                 self.acc["birth"][0] += 1
                 k = self._add_feature(A, C, (i, ep))
                 self.F[i, k] = True
-                self.L = np.concatenate(
-                    [self.L, loglik_matrix(self.Dall, A[None], C[None], self.data.d)], axis=1)
+                self._push_L(loglik_matrix(self.Dall, A[None], C[None], self.data.d)[:, 0])
                 cur = new
         elif len(unique) and fi.sum() > 1:
             k = int(unique[rng.integers(len(unique))])
@@ -303,7 +326,7 @@ class _Chain:
             post = self.data.prior.posterior(seg.T @ seg, len(seg))
             self.A[k], self.C[k] = post.sample(self.rng)
         del d
-        self.L = loglik_matrix(self.Dall, self.A, self.C, self.data.d)
+        self._compute_L()
 
     def _update_eta(self) -> None:
         rng, g, kp = self.rng, self.gamma, self.kappa

@@ -176,7 +176,7 @@ def split_merge(ch, cache: dict | None = None) -> int:
             ch.C = np.concatenate([ch.C, ch.C[m:m + 1]], axis=0)
             for i in range(ch.N):
                 ch.eta[i] = ch._extend_eta(ch.eta[i])
-            ch.L = np.concatenate([ch.L, ch.L[:, m:m + 1]], axis=1)
+            ch._push_L(ch.L[:, m].copy())
             return 1
         return 0
     # merge
