@@ -13,14 +13,16 @@ Items are the *runs* (maximal constant stretches of ``z``). Two runs are picked 
 first uniformly, the second with probability ``1/2 (R - 1)^-1 + 1/2 softmax_r(s(r1, r) / 10)``,
 where ``s(r1, r) = log p(y_r1, y_r) - log p(y_r1) - log p(y_r)`` depends on the two runs' data
 only; as a merge keeps the runs (see below), this choice has the same probability in both
-directions and cancels from the ratio. If they share a mode ``m``, propose a split: anchor 1
-keeps ``m`` (becoming ``a``), anchor 2 starts ``b``, and the other runs of ``m`` (in a fixed order) join ``a`` or ``b`` with probability
-proportional to their predictive likelihood under each (sequential allocation, Dahl 2005); a demo
-keeps ``a`` / ``b`` active exactly when it uses them, and a demo with ``m`` active but unused gets
-one of {a}, {b}, {a, b} uniformly. Otherwise propose merging the anchors' modes ``a`` and ``b``;
-the merge is only proposed from states a split can produce (no run of ``a`` next to a run of
-``b``; features consistent with the rule above), so that each move has its reverse. Acceptance is
-``min(1, p(s') q(s | s') / (p(s) q(s' | s)))``.
+directions and cancels from the ratio.
+
+If the anchors share a mode ``m``, propose a split: anchor 1 keeps ``m`` (becoming ``a``),
+anchor 2 starts ``b``, and the other runs of ``m`` (in a fixed order) join ``a`` or ``b`` with
+probability proportional to their predictive likelihood under each (sequential allocation, Dahl
+2005); a demo keeps ``a`` / ``b`` active exactly when it uses them, and a demo with ``m`` active
+but unused gets one of {a}, {b}, {a, b} uniformly. Otherwise propose merging the anchors' modes
+``a`` and ``b``; the merge is only proposed from states a split can produce (no run of ``a``
+next to a run of ``b``; features consistent with the rule above), so that each move has its
+reverse. Acceptance is ``min(1, p(s') q(s | s') / (p(s) q(s' | s)))``.
 """
 
 from __future__ import annotations
