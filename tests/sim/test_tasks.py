@@ -8,7 +8,7 @@ import pytest
 from lfdkit.data import Frame
 from lfdkit.sim import TASKS, Command, Observation, UnknownTaskError, make_task, teach
 
-FAST = ["reach", "push", "box_stack"]
+FAST = ["reach", "push", "box_stack", "light_bulb"]
 
 
 @runtime_checkable
@@ -129,3 +129,15 @@ def test_gym_env_runs():
     assert n <= 5
     obs2, _ = env.reset(seed=3)
     np.testing.assert_array_equal(env.reset(seed=3)[0], obs2)
+
+
+def test_light_bulb_needs_its_drawn_number_of_cycles():
+    task = make_task("light_bulb")
+    demo, ok = teach(task, seed=5)
+    assert ok
+    cycles = sum(1 for s in demo.truth if s.label == "unscrew bulb")
+    assert cycles == task.layout["cycles"]
+    unscrew = [s for s in demo.truth if s.label == "unscrew bulb"]
+    assert all(s.frame == "thread" and s.control == ("position", "position", "force")
+               for s in unscrew)
+    assert demo.frame("thread").cylindrical

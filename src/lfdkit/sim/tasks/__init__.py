@@ -10,12 +10,13 @@ from __future__ import annotations
 from lfdkit.errors import LfdkitError
 from lfdkit.sim.tasks.base import Task
 from lfdkit.sim.tasks.box_stack import BoxStack
+from lfdkit.sim.tasks.light_bulb import LightBulb
 from lfdkit.sim.tasks.push import Push
 from lfdkit.sim.tasks.reach import Reach
 
 __all__ = ["TASKS", "Task", "UnknownTaskError", "make_task"]
 
-TASKS: dict[str, type[Task]] = {c.name: c for c in (BoxStack, Push, Reach)}
+TASKS: dict[str, type[Task]] = {c.name: c for c in (BoxStack, LightBulb, Push, Reach)}
 
 
 class UnknownTaskError(LfdkitError, KeyError):

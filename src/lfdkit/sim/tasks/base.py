@@ -125,6 +125,9 @@ class Task:
     def after_step(self) -> None:
         """Called after every physics step (task mechanics such as a thread coming loose)."""
 
+    def on_compiled(self) -> None:
+        """Called once the model is compiled, before the scene settles (look up ids here)."""
+
     # ------------------------------------------------------------------ set-up
     @property
     def dt(self) -> float:
@@ -167,6 +170,7 @@ class Task:
         self._bodies = {o: m.body(o).id for o in self.objects}
         self._frames = self._make_frames()
         self._extra = self.extra_frames()
+        self.on_compiled()
         self._joint_q = np.concatenate([c.qadr for c in self._ctrl.values()])
         for a, c in self._ctrl.items():
             d.qpos[c.qadr] = HOME
