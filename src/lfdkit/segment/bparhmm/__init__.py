@@ -84,7 +84,9 @@ class BPARHMM(Segmenter):
     sigma_scale, sigma_dof : the noise prior ``Sigma ~ IW(d + sigma_dof, S0)`` with
         ``E[Sigma] = sigma_scale * cov(first differences)`` (Fox et al. 2011 use 0.75).
     birth_window : frames of the data-driven birth proposal.
-    n_split_merge : split-merge proposals per iteration.
+    n_split_merge : split-merge proposals per iteration (collapsed, run level).
+    n_explicit_merge : merge/split proposals per iteration with the state sequences summed out
+        (:func:`.splitmerge.explicit_merge_split`; off by default: no gain measured on Mocap6).
     init_features : modes each demo starts with (contiguous blocks).
     decode : "viterbi" (most probable sequence under the kept sample) or "sample" (its ``z``).
     random_state : seed of the chains.
@@ -107,6 +109,7 @@ class BPARHMM(Segmenter):
                  smooth: float = 1.0, alpha: float = 1.0, gamma: float = 1.0,
                  kappa: float = 25.0, prior_precision: float = 10.0, sigma_scale: float = 0.75,
                  sigma_dof: float = 20.0, birth_window: int = 20, n_split_merge: int = 10,
+                 n_explicit_merge: int = 0,
                  init_features: int = 1, resample_hyper: bool = True, decode: str = "viterbi",
                  random_state: int | None = None, verbose: bool = False) -> None:
         self.channels = channels
@@ -124,6 +127,7 @@ class BPARHMM(Segmenter):
         self.sigma_dof = sigma_dof
         self.birth_window = birth_window
         self.n_split_merge = n_split_merge
+        self.n_explicit_merge = n_explicit_merge
         self.init_features = init_features
         self.resample_hyper = resample_hyper
         self.decode = decode
@@ -149,10 +153,10 @@ class BPARHMM(Segmenter):
 
     def _config(self) -> SamplerConfig:
         return SamplerConfig(n_iter=int(self.n_iter), alpha=self.alpha, gamma=self.gamma,
-                             kappa=self.kappa, prior_precision=self.prior_precision,
-                             sigma_scale=self.sigma_scale, birth_window=int(self.birth_window),
+                             kappa=self.kappa, birth_window=int(self.birth_window),
                              init_features=int(self.init_features),
                              n_split_merge=int(self.n_split_merge),
+                             n_explicit_merge=int(self.n_explicit_merge),
                              resample_hyper=bool(self.resample_hyper))
 
     def _prepare(self, demos: Sequence[Demonstration]) -> tuple[Data, list[str]]:

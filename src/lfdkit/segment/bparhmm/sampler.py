@@ -46,7 +46,11 @@ from scipy.special import gammaln
 
 from lfdkit.segment.bparhmm import kernels
 from lfdkit.segment.bparhmm.mniw import MNIW, solve_triangular, stats
-from lfdkit.segment.bparhmm.splitmerge import log_ibp, split_merge_sweep
+from lfdkit.segment.bparhmm.splitmerge import (
+    explicit_merge_split,
+    log_ibp,
+    split_merge_sweep,
+)
 
 __all__ = ["ChainResult", "Data", "SamplerConfig", "loglik_matrix", "run_chain"]
 
@@ -61,11 +65,10 @@ class SamplerConfig:
     alpha: float = 1.0
     gamma: float = 1.0
     kappa: float = 25.0
-    prior_precision: float = 10.0
-    sigma_scale: float = 0.75
     birth_window: int = 20
     init_features: int = 1
     n_split_merge: int = 10
+    n_explicit_merge: int = 0
     resample_hyper: bool = True
     hyper_prior: tuple[float, float, float, float, float, float] = (1.0, 1.0, 1.0, 1.0,
                                                                       1.0, 0.01)
@@ -105,7 +108,7 @@ class ChainResult:
 
 
 def loglik_matrix(D: np.ndarray, A: np.ndarray, C: np.ndarray, d: int,
-                  chunk: int = 8192, out: np.ndarray | None = None) -> np.ndarray:
+                  chunk: int = 2048, out: np.ndarray | None = None) -> np.ndarray:
     """Per-frame log-likelihood ``(n, K)`` of rows ``D = [Y X] (n, d + m)`` under modes
     ``A (K, d, m)``, ``chol(Sigma) C (K, d, d)``: ``log N(y_t; A_k x_t, Sigma_k)``.
 
@@ -135,6 +138,10 @@ def loglik_matrix(D: np.ndarray, A: np.ndarray, C: np.ndarray, d: int,
     return out
 
 
+def _capacity(K: int) -> int:
+    return K + max(8, K // 4)
+
+
 class _Chain:
     def __init__(self, data: Data, cfg: SamplerConfig, rng: np.random.Generator) -> None:
         self.data, self.cfg, self.rng = data, cfg, rng
@@ -143,7 +150,8 @@ class _Chain:
         self.Dall = np.concatenate(data.D, axis=0)
         self.alpha, self.gamma, self.kappa = cfg.alpha, cfg.gamma, cfg.kappa
         self.acc = {"flip": [0, 0], "birth": [0, 0], "death": [0, 0], "hyper": [0, 0],
-                    "split": [0, 0], "merge": [0, 0]}
+                    "split": [0, 0], "merge": [0, 0],
+                    "xsplit": [0, 0], "xmerge": [0, 0]}
         d, m = data.d, data.m
         self.A = np.zeros((0, d, m))
         self.C = np.zeros((0, d, d))
@@ -176,14 +184,14 @@ class _Chain:
     def _compute_L(self) -> None:
         K = self.A.shape[0]
         if self._Lbuf.shape[1] < K:
-            self._Lbuf = np.empty((len(self.Dall), max(16, 2 * K)))
+            self._Lbuf = np.empty((len(self.Dall), _capacity(K)))
         loglik_matrix(self.Dall, self.A, self.C, self.data.d, out=self._Lbuf[:, :K])
 
     def _push_L(self, col: np.ndarray) -> None:
         """Store the column of the mode just appended (``A`` already has it)."""
         K = self.A.shape[0]
         if self._Lbuf.shape[1] < K:
-            buf = np.empty((len(self.Dall), max(16, 2 * K)))
+            buf = np.empty((len(self.Dall), _capacity(K)))
             buf[:, :K - 1] = self._Lbuf[:, :K - 1]
             self._Lbuf = buf
         self._Lbuf[:, K - 1] = col
@@ -399,6 +407,8 @@ class _Chain:
         split_merge_sweep(self, self.cfg.n_split_merge)
         self._update_theta()
         self._update_eta()
+        for _ in range(self.cfg.n_explicit_merge):
+            explicit_merge_split(self)
         if self.cfg.resample_hyper:
             self._update_hyper()
 

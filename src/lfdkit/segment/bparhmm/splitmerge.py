@@ -32,7 +32,10 @@ import math
 import numpy as np
 from scipy.special import gammaln
 
-__all__ = ["log_ibp", "log_z_given_f", "split_merge"]
+from lfdkit.segment.bparhmm import kernels
+
+__all__ = ["explicit_merge_split", "log_ibp", "log_z_given_f", "split_merge",
+           "split_merge_sweep"]
 
 
 def log_ibp(F: np.ndarray, alpha: float) -> float:
@@ -232,5 +235,130 @@ def split_merge(ch, cache: dict | None = None) -> int:
         for zi in ch.z:
             zi[zi == b] = a
         ch._remove_feature(b)
+        return 1
+    return 0
+
+
+def _merge_weights(L: np.ndarray, b: int, extra: np.ndarray | None = None,
+                   chunk: int = 4096) -> np.ndarray:
+    """``q(a | b)`` over every mode ``a != b``: half uniform, half ``softmax_a S[b, a]``, where
+    ``S[b, a]`` is the mean change of log-likelihood when the frames mode ``b`` explains (soft
+    responsibilities from ``L (n, K)``, which depends on the AR parameters only) go to ``a``.
+    ``extra (n,)``, when given, is one more column of ``L`` (a proposed mode); rows are taken in
+    chunks to bound memory."""
+    K = L.shape[1] + (extra is not None)
+    num = np.zeros(K)
+    den = 0.0
+    for s in range(0, L.shape[0], chunk):
+        blk = L[s:s + chunk]
+        if extra is not None:
+            blk = np.concatenate([blk, extra[s:s + chunk, None]], axis=1)
+        R = np.exp(blk - blk.max(axis=1, keepdims=True))
+        w = R[:, b] / R.sum(axis=1)
+        num += w @ blk
+        den += float(w.sum())
+    S = num / max(den, 1e-300)
+    S = S - S[b]
+    S[b] = -np.inf
+    e = np.exp(S - S.max())
+    q = 0.5 * e / e.sum() + 0.5 / (K - 1)
+    q[b] = 0.0
+    return q
+
+
+def explicit_merge_split(ch) -> int:
+    """A merge or split with the state sequences summed out (forward recursion) and the AR
+    parameters explicit, so that modes that alternate (``a b a b``, which the run-level move
+    cannot merge) can still merge.
+
+    Merge (probability 1/2): pick ``b`` uniformly and ``a`` from :func:`_merge_weights`; ``a``
+    keeps its parameters, takes ``f_a | f_b``, and ``b`` is deleted. Split: pick ``m``
+    uniformly; a new mode ``b`` gets parameters from the birth proposal ``q`` (prior / window
+    posterior mixture), transition weights from the prior, and every demo with ``m`` on gets one
+    of {m}, {b}, {m, b} uniformly. The merge's ratio is
+
+        prod_i p(y_i | s') / p(y_i | s) * p(F') / p(F) * q(theta_b) / p0(theta_b)
+        * 3^-n * (1 / (K - 1)) / (q(a | b) / K)
+
+    over the ``n`` demos that have ``a`` or ``b``; the split's is its inverse. Affected demos'
+    state sequences are then redrawn (blocked Gibbs).
+    """
+    rng = ch.rng
+    K = ch.A.shape[0]
+    N = ch.N
+    F = ch.F
+    if rng.random() < 0.5:
+        if K < 2:
+            return 0
+        b = int(rng.integers(K))
+        qa = _merge_weights(ch.L, b)
+        a = int(rng.choice(K, p=qa / qa.sum()))
+        aff = np.flatnonzero(F[:, a] | F[:, b])
+        F_new = F.copy()
+        F_new[:, a] = F[:, a] | F[:, b]
+        F_new[:, b] = False
+        ll = 0.0
+        for i in aff:
+            Li = ch._Li(i)
+            ll += (kernels.forward_loglik(Li, ch.eta[i], np.flatnonzero(F_new[i]))
+                   - kernels.forward_loglik(Li, ch.eta[i], np.flatnonzero(F[i])))
+        qw = ch._window_posterior(int(rng.integers(N)))
+        lq, lp = ch._log_q_over_p(qw, ch.A[b], ch.C[b])
+        lr = (ll + log_ibp(np.delete(F_new, b, axis=1), ch.alpha) - log_ibp(F, ch.alpha)
+              + lq - lp - len(aff) * math.log(3.0) - math.log(K - 1)
+              - math.log(qa[a] / qa.sum() / K))
+        ch.acc["xmerge"][1] += 1
+        if math.log(rng.random()) < lr:
+            ch.acc["xmerge"][0] += 1
+            ch.F = F_new
+            for i in aff:
+                ch.z[i][ch.z[i] == b] = a
+            ch._remove_feature(b)
+            for i in aff:
+                Li = ch._Li(i)
+                ch.z[i] = kernels.ffbs(Li, ch.eta[i], np.flatnonzero(ch.F[i]), rng.random(len(Li)))
+            return 1
+        return 0
+    # split
+    if K < 1:
+        return 0
+    m = int(rng.integers(K))
+    aff = np.flatnonzero(F[:, m])
+    qw = ch._window_posterior(int(rng.integers(N)))
+    if rng.random() < 0.5:
+        A, C = ch.data.prior.sample(rng)
+    else:
+        A, C = qw.sample(rng)
+    lq, lp = ch._log_q_over_p(qw, A, C)
+    choice = rng.integers(3, size=len(aff))  # 0: {m}, 1: {b}, 2: {m, b}
+    if not np.any(choice != 0) or not np.any(choice != 1):
+        return 0  # b or m would be used by no demo
+    F_new = np.concatenate([F, np.zeros((N, 1), dtype=bool)], axis=1)
+    F_new[aff, m] = choice != 1
+    F_new[aff, K] = choice != 0
+    from lfdkit.segment.bparhmm.sampler import loglik_matrix
+
+    col = loglik_matrix(ch.Dall, A[None], C[None], ch.data.d)[:, 0]
+    eta_new = [ch._extend_eta(e) for e in ch.eta]
+    ll = 0.0
+    for i in aff:
+        Li = ch._Li(i)
+        Lp = np.concatenate([Li, col[ch.off[i]:ch.off[i + 1], None]], axis=1)
+        ll += (kernels.forward_loglik(Lp, eta_new[i], np.flatnonzero(F_new[i]))
+               - kernels.forward_loglik(Li, ch.eta[i], np.flatnonzero(F[i])))
+    qa = _merge_weights(ch.L, K, extra=col)
+    lr = (ll + log_ibp(F_new, ch.alpha) - log_ibp(F, ch.alpha) + lp - lq
+          + len(aff) * math.log(3.0) + math.log(qa[m] / qa.sum() / (K + 1)) + math.log(K))
+    ch.acc["xsplit"][1] += 1
+    if math.log(rng.random()) < lr:
+        ch.acc["xsplit"][0] += 1
+        ch.A = np.concatenate([ch.A, A[None]], axis=0)
+        ch.C = np.concatenate([ch.C, C[None]], axis=0)
+        ch.F = F_new
+        ch.eta = eta_new
+        ch._push_L(col)
+        for i in aff:
+            Li = ch._Li(i)
+            ch.z[i] = kernels.ffbs(Li, ch.eta[i], np.flatnonzero(ch.F[i]), rng.random(len(Li)))
         return 1
     return 0
