@@ -34,8 +34,16 @@ def run_program(core, env, program: str, args=NO_ARGS, *, alpha: float = 0.5,
     ``core`` is anything with ``config``, ``zero_state()`` and ``step(domain, prog, args, obs,
     state) -> (r, next_prog, next_args)``, e.g. :class:`~lfdkit.programs.npi.model.NumpyCore`.
     Raises :class:`DepthLimitError` when a call would nest deeper than ``max_depth`` and
-    :class:`StepLimitError` after ``max_steps`` steps.
+    :class:`StepLimitError` after ``max_steps`` steps. BLAS runs single-threaded meanwhile
+    (the matrices are small; threads only fight over the cores).
     """
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _run(core, env, program, args, alpha, max_depth, max_steps, record)
+
+
+def _run(core, env, program, args, alpha, max_depth, max_steps, record) -> RunResult:
     names = core.config.programs
     domain = env.domain
     qualified = program if "/" in program else f"{domain}/{program}"

@@ -138,12 +138,13 @@ class NPI(nn.Module):
         return mask
 
     def forward(self, domain: list[str], prog: torch.Tensor, args: torch.Tensor,
-                obs: torch.Tensor):
+                obs: torch.Tensor, lengths: torch.Tensor | None = None):
         """Teacher-forced run of a batch of calls, each from ``h = 0``.
 
         ``domain``: B names; ``prog`` (B,) program indices; ``args`` (B, 3); ``obs`` (B, T, F)
         padded observations. Returns ``end`` (B, T) logits, ``prog`` (B, T, n_programs) logits
         (programs of other domains at -inf) and ``args`` (B, T, 3, arg_depth) logits.
+        With ``lengths`` (B,) the LSTM skips the padding (packed sequences; same numbers).
         """
         b, t, _ = obs.shape
         c = self.config
@@ -156,7 +157,13 @@ class NPI(nn.Module):
             mask[rows] = self.domain_mask(d)
         p = self.m_prog[prog][:, None, :].expand(-1, t, -1)
         x = torch.relu(self.fuse(torch.cat([state, p], dim=-1)))
-        h, _ = self.lstm(x)
+        if lengths is None:
+            h, _ = self.lstm(x)
+        else:
+            packed = nn.utils.rnn.pack_padded_sequence(x, lengths, batch_first=True,
+                                                       enforce_sorted=False)
+            h, _ = nn.utils.rnn.pad_packed_sequence(self.lstm(packed)[0], batch_first=True,
+                                                    total_length=t)
         end = self.f_end(h)[..., 0]
         logits = self.f_prog(h) @ self.m_key.T
         logits = logits.masked_fill(~mask[:, None, :], float("-inf"))
@@ -197,6 +204,7 @@ class NumpyCore:
         self.head_b2 = [h[3] for h in heads]
         self.m_key = g["m_key"]
         self.masks = {d: np.array(c.domain_programs(d)) for d in c.domains}
+        self._inputs: dict = {}
 
     def zero_state(self) -> np.ndarray:
         """(layers, 2, hidden) zeros: LSTM (h, c) per layer, the state every call starts in."""
@@ -213,9 +221,19 @@ class NumpyCore:
         return (z - mu) / np.sqrt(var + 1e-5) * gamma + beta
 
     def step(self, domain: str, prog: int, args, obs: np.ndarray, state: np.ndarray):
-        """One NPI step in place on ``state``; returns (r, next program index, next args)."""
-        s = self.encode(domain, obs, args)
-        x = np.maximum(s @ self.fuse_s + self.fuse_p[prog], 0.0)
+        """One NPI step in place on ``state``; returns (r, next program index, next args).
+
+        The core's input depends only on (domain, program, arguments, observation), a small
+        set in every domain, so it is cached.
+        """
+        key = (domain, prog, tuple(args), np.asarray(obs).tobytes())
+        x = self._inputs.get(key)
+        if x is None:
+            s = self.encode(domain, obs, args)
+            x = np.maximum(s @ self.fuse_s + self.fuse_p[prog], 0.0)
+            if len(self._inputs) > 200_000:
+                self._inputs.clear()
+            self._inputs[key] = x
         hdim = self.config.hidden
         for k, (w, b) in enumerate(self.lstm):
             z = np.concatenate([x, state[k, 0]]) @ w + b

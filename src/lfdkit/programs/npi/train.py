@@ -6,7 +6,8 @@ stop bit plus, on steps that call something, the cross-entropy of the next progr
 over ``M_key . k``) and of each of its three arguments.
 
 Adaptive curriculum (the paper's Sec. 4.1): the program of each batch row is drawn with
-probability ``softmax(err / temperature)`` over the programs' current step error rates,
+probability ``softmax(err / (temperature * max err))`` over the programs' current step error
+rates (scaled by the largest, so a program at 2% error still stands out from those at 0%),
 re-estimated every ``eval_every`` iterations on a sample of their calls; a call of that program
 is then drawn uniformly.
 
@@ -93,6 +94,7 @@ class CallSet:
                 "args": torch.from_numpy(self.args[rows]),
                 "obs": torch.from_numpy(self.obs[idx].astype(np.int64)),
                 "valid": torch.from_numpy(valid),
+                "lengths": torch.from_numpy(lens),
                 "end": torch.from_numpy(np.where(valid, self.end[idx], 0.0).astype(np.float32)),
                 "next_prog": torch.from_numpy(self.next_prog[idx]),
                 "next_args": torch.from_numpy(self.next_args[idx])}
@@ -100,7 +102,7 @@ class CallSet:
 
 def step_losses(model: NPI, b: dict):
     """Per-step loss (B, T) and per-step correctness (B, T) of a teacher-forced batch."""
-    end, logits, arg_logits = model(b["domain"], b["prog"], b["args"], b["obs"])
+    end, logits, arg_logits = model(b["domain"], b["prog"], b["args"], b["obs"], b["lengths"])
     call = 1.0 - b["end"]
     bce = nn.functional.binary_cross_entropy_with_logits(end, b["end"], reduction="none")
     tgt = torch.where(b["valid"], b["next_prog"], torch.zeros_like(b["next_prog"]))
@@ -153,7 +155,7 @@ def program_errors(model: NPI, data: CallSet, rng: np.random.Generator,
 
 
 def fit(model: NPI, data: CallSet, *, iterations: int = 20000, batch_size: int = 64,
-        lr: float = 1e-3, seed: int = 0, eval_every: int = 100, temperature: float = 0.1,
+        lr: float = 1e-3, seed: int = 0, eval_every: int = 100, temperature: float = 0.5,
         patience: int = 5, max_seconds: float | None = None, replay: CallSet | None = None,
         callback: Callable[[int, dict[str, float]], None] | None = None) -> TrainLog:
     """Train ``model`` on ``data`` with the adaptive curriculum; returns a :class:`TrainLog`.
@@ -197,7 +199,7 @@ def fit(model: NPI, data: CallSet, *, iterations: int = 20000, batch_size: int =
             log.history.append({"iteration": it, "seconds": round(log.seconds, 2),
                                 "loss": float(total.detach()), "errors": named})
             e = np.array([errs[p] for p in progs])
-            z = np.exp((e - e.max()) / temperature)
+            z = np.exp((e - e.max()) / (temperature * max(e.max(), 1e-9)))
             weights = z / z.sum()
             if callback is not None:
                 callback(it, named)

@@ -1,0 +1,85 @@
+"""NPI benchmark: training time, generalisation and inference speed against the targets.
+
+Loads the models under ``build/npi`` (``lfdkit npi train ... -o build/npi/<task>``), training
+the missing ones first (each within the 15-minute budget), then prints one line per target:
+
+    python benchmarks/bench_npi.py [--models build/npi] [-n 10]
+
+Training time is what the model's own training took (stored in its npi.json, on the machine
+that trained it); speed is measured here, single-threaded.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--models", type=Path, default=Path("build/npi"))
+    parser.add_argument("-n", type=int, default=10, help="problems per length")
+    parser.add_argument("--no-train", action="store_true")
+    args = parser.parse_args(argv)
+
+    import torch
+
+    from lfdkit.programs.npi.experiment import accuracy
+    from lfdkit.programs.npi.model import NumpyCore
+    from lfdkit.programs.npi.report import ensure_models
+
+    torch.set_num_threads(1)
+    models = ensure_models(args.models, recipes=("addition", "sort", "max"),
+                           train=not args.no_train)
+    rows = []
+
+    def line(metric, value, target, ok):
+        rows.append(ok)
+        print(f"{metric:<44} {value:>12}   target {target:<10} {'ok' if ok else 'MISSED'}")
+
+    steps = seconds = 0.0
+    for recipe, name in (("addition", "addition"), ("sort", "sort"), ("max", "max")):
+        if recipe not in models:
+            print(f"{recipe}: no model (train it with `lfdkit npi train {recipe}`)")
+            continue
+        model, meta = models[recipe]
+        secs = meta["train"]["seconds"]
+        line(f"{recipe}: training time", f"{secs:.0f} s", "< 900 s", secs < 900)
+        core = NumpyCore(model)
+        if name == "addition":
+            checks = [("1-20", range(1, 21), max(1, args.n // 2), 1.0),
+                      ("100", [100], args.n, 1.0), ("500", [500], args.n, 1.0),
+                      ("1000", [1000], args.n, 1.0)]
+        elif name == "sort":
+            checks = [("2-20", range(2, 21), max(1, args.n // 2), 1.0),
+                      ("60", [60], args.n, 0.9)]
+        else:
+            checks = [("2-20", range(2, 21), max(1, args.n // 2), 1.0)]
+        for label, lengths, n, target in checks:
+            results = [accuracy(core, name, k, n) for k in lengths]
+            acc = sum(r["accuracy"] * r["n"] for r in results) / sum(r["n"] for r in results)
+            steps += sum(r["steps"] for r in results)
+            seconds += sum(r["seconds"] for r in results)
+            total = sum(r["n"] for r in results)
+            line(f"{name}: accuracy at length {label} ({total} problems)", f"{100 * acc:.1f}%",
+                 f">= {100 * target:.0f}%", acc >= target)
+        if name == "max" and "sort" in models:
+            before = NumpyCore(models["sort"][0])
+            after = [accuracy(core, "sort", k, args.n)["accuracy"] for k in (5, 20)]
+            ref = [accuracy(before, "sort", k, args.n)["accuracy"] for k in (5, 20)]
+            drop = 100 * (sum(ref) - sum(after)) / 2
+            line("sort after adding MAX: drop vs before", f"{drop:.1f} pt", "<= 1 pt",
+                 drop <= 1.0)
+    if seconds:
+        rate = steps / seconds
+        line("inference speed (all runs above)", f"{rate:,.0f} steps/s", ">= 1000", rate >= 1000)
+    print("canonicalisation: not implemented (no target measured)")
+    return 0 if all(rows) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

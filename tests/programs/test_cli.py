@@ -1,0 +1,44 @@
+"""``lfdkit npi ...`` end to end on tiny budgets."""
+
+import json
+
+import pytest
+
+from lfdkit.cli import main
+
+from .test_traces import FIGURE_3
+
+
+def test_trace_addition_prints_figure_3(capsys):
+    assert main(["npi", "trace", "addition", "96", "125"]) == 0
+    assert capsys.readouterr().out.splitlines() == FIGURE_3
+
+
+def test_trace_needs_two_numbers(capsys):
+    assert main(["npi", "trace", "addition", "96"]) == 1
+    assert "two numbers" in capsys.readouterr().err
+
+
+def test_unimplemented_task_is_a_clear_error(capsys):
+    assert main(["npi", "train", "canon", "-o", "x"]) == 1
+    assert "not implemented" in capsys.readouterr().err
+
+
+def test_max_needs_a_base(capsys, tmp_path):
+    assert main(["npi", "train", "max", "-o", str(tmp_path / "m")]) == 1
+    assert "--base" in capsys.readouterr().err
+
+
+def test_train_then_eval(tmp_path, capsys):
+    pytest.importorskip("torch")
+    out = tmp_path / "add"
+    assert main(["npi", "train", "addition", "--examples", "1", "--iterations", "4",
+                 "--seed", "3", "-o", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "ADD1" in text and (out / "model.safetensors").is_file()
+    assert main(["npi", "eval", str(out), "--lengths", "1,3", "-n", "2", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert set(report["addition"]) == {"1", "3"}
+    assert all(0.0 <= r["accuracy"] <= 1.0 for r in report["addition"].values())
+    assert main(["npi", "eval", str(out), "--lengths", "1,x"]) == 1
+    assert "--lengths" in capsys.readouterr().err
