@@ -88,6 +88,10 @@ def test_constant_channel_gives_no_nan(synthetic):
     assert np.isfinite(m.loglik_) and np.isfinite(m.score_)
     assert all(np.all(np.isfinite(t)) for t in m.trace_["loglik"])
     assert m.n_modes_ >= 1
+    still = [Demonstration.from_arrays(np.arange(40) * 0.1, {"joints": np.ones((40, 3))},
+                                       name=f"still_{i}") for i in range(2)]
+    s = BPARHMM(n_iter=5, random_state=0).fit(still)
+    assert s.n_modes_ == 1 and np.isfinite(s.loglik_)
 
 
 def test_short_and_bad_demos_are_clear_errors(synthetic):

@@ -63,9 +63,15 @@ def test_marginal_likelihood_identity(seed):
 
 
 def test_samples_have_the_right_moments():
-    prior, rng = _prior(2)
-    draws = [prior.sample(rng) for _ in range(20000)]
+    """E[Sigma] = S / (nu - d - 1), E[A] = M, Cov(vec A) = E[Sigma] (x) K^-1 (Monte Carlo)."""
+    base, rng = _prior(2)
+    prior = MNIW(base.M, base.K, base.d + 8.0, base.S)
+    draws = [prior.sample(rng) for _ in range(6000)]
+    ESig = prior.S / (prior.nu - prior.d - 1)
     Sig = np.mean([c @ c.T for _, c in draws], axis=0)
-    np.testing.assert_allclose(Sig, prior.S / (prior.nu - prior.d - 1), rtol=0.08, atol=0.05)
-    A = np.mean([a for a, _ in draws], axis=0)
-    np.testing.assert_allclose(A, prior.M, atol=0.03)
+    np.testing.assert_allclose(Sig, ESig, rtol=0.06, atol=0.03)
+    A = np.array([a for a, _ in draws])
+    np.testing.assert_allclose(A.mean(axis=0), prior.M, atol=0.04)
+    vec = A.transpose(0, 2, 1).reshape(len(A), -1)  # vec() stacks columns
+    np.testing.assert_allclose(np.cov(vec, rowvar=False), np.kron(np.linalg.inv(prior.K), ESig),
+                               atol=0.03)
