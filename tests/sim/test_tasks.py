@@ -8,7 +8,7 @@ import pytest
 from lfdkit.data import Frame
 from lfdkit.sim import TASKS, Command, Observation, UnknownTaskError, make_task, teach
 
-FAST = ["reach", "push", "box_stack", "light_bulb"]
+FAST = ["reach", "push", "box_stack", "light_bulb", "box_flip"]
 
 
 @runtime_checkable
@@ -141,3 +141,16 @@ def test_light_bulb_needs_its_drawn_number_of_cycles():
     assert all(s.frame == "thread" and s.control == ("position", "position", "force")
                for s in unscrew)
     assert demo.frame("thread").cylindrical
+
+
+def test_box_flip_wrist_feels_the_obstacle_during_the_push():
+    task = make_task("box_flip")
+    demo, ok = teach(task, seed=3)
+    assert ok
+    push = [s for s in demo.truth if s.label == "push box against obstacle"]
+    assert push and push[0].control == ("force", "position", "position")
+    w = demo.channels["wrench/right"][push[0].end - 20:push[0].end]
+    # +x is the direction into the obstacle (the obstacle frame is aligned with the world)
+    assert np.median(w[:, 0]) > 2.5
+    flip = [s for s in demo.truth if s.label == "flip box"]
+    assert flip and flip[0].frame == "edge"

@@ -9,10 +9,11 @@ command frame and ``S = diag(s)``, ``s_i`` in {0, 1}, the selection matrix on th
 Manschitz et al. (2020), eq. 2, in world coordinates with ``P = R6 S R6^T``
 (``R6 = diag(R, R)``)::
 
-    F   = Lambda P (Kp e - Kd (v - v_d))  +  (I - P) (R6 f_d - Kd_f Lambda v)
+    F   = Lambda P (Kp e - Kd (v - v_d))  +  (I - P) (R6 f_d - D_f v)
     tau = J^T F + (I - J^T Jbar^T) M (Kn (q_0 - q) - Dn qdot),   Jbar = M^-1 J^T Lambda
 
-``e`` is the pose error (position difference; rotation vector of ``q_d q^-1``), ``f_d`` the
+``D_f`` is a viscous damping on the force axes (so a lost contact does not run away), ``e``
+is the pose error (position difference; rotation vector of ``q_d q^-1``), ``f_d`` the
 wrench the end effector applies along the force axes, and the last term the null-space posture
 (dynamically consistent projector; the posture's first joint faces the target). Gravity is
 compensated by MuJoCo's ``gravcomp`` on every robot body (:mod:`lfdkit.sim.robot`); ``tau`` is
@@ -39,7 +40,8 @@ class Gains:
     kd_pos: float = 60.0
     kp_rot: float = 600.0
     kd_rot: float = 45.0
-    kd_force: float = 25.0
+    kd_force: float = 30.0
+    """Viscous damping on force-controlled axes, N s/m (N m s/rad: one fiftieth)."""
     kp_null: float = 40.0
     kd_null: float = 12.0
 
@@ -85,6 +87,7 @@ class OperationalSpaceController:
         g = self.gains
         self._kp = np.array([g.kp_pos] * 3 + [g.kp_rot] * 3)
         self._kd = np.array([g.kd_pos] * 3 + [g.kd_rot] * 3)
+        self._kdf = np.array([g.kd_force] * 3 + [g.kd_force / 50.0] * 3)
 
     def jacobian(self, data: mujoco.MjData) -> np.ndarray:
         """``(6, 7)`` end-effector Jacobian (linear rows first), world axes."""
@@ -136,7 +139,7 @@ class OperationalSpaceController:
         NtM = Nt @ M
         tau0 = J.T @ F0 + NtM @ (g.kp_null * (posture - q0))
         K = -J.T @ (lamP * self._kp) @ J - g.kp_null * NtM
-        D = -J.T @ (lamP * self._kd + g.kd_force * Pf @ lam) @ J - g.kd_null * NtM
+        D = -J.T @ (lamP * self._kd + Pf * self._kdf) @ J - g.kd_null * NtM
         return LinearLaw(tau0, q0, K, D, self.qadr, self.dofs)
 
 

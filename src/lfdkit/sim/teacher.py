@@ -32,6 +32,7 @@ from lfdkit.data.demonstration import TRUTH, Demonstration
 from lfdkit.data.segment import Segment
 from lfdkit.errors import LfdkitError
 from lfdkit.sim import _pose
+from lfdkit.sim.control import rotation_error
 from lfdkit.sim.tasks.base import Task
 from lfdkit.sim.types import Command
 
@@ -230,6 +231,28 @@ class Teacher:
         elif self._open is not None:
             frame, control = self._open[1], self._open[2]
         self._hold(duration, frame, tuple(control), force)
+
+    def segment(self, label: str, frame: str = "world",
+                control: tuple[str, ...] = POSITION3) -> None:
+        """Start the ground-truth segment ``label`` (for scripts that call
+        :meth:`step_command` themselves)."""
+        self._segment(label, frame, tuple(control))
+
+    def step_command(self, world_pose: np.ndarray, *, frame: str = "world",
+                     control: tuple[str, ...] = POSITION3,
+                     force: np.ndarray | None = None, feedforward: float = 1.0) -> None:
+        """One control step towards ``world_pose`` (world frame), commanded in ``frame``; for
+        closed-loop scripts (the pose is recomputed from observations every step). The
+        feed-forward twist is ``feedforward`` times the finite difference from the previous
+        target (less than 1 when the targets follow a moving object, which would feed back)."""
+        new = np.asarray(world_pose, float).copy()
+        if np.dot(new[3:], self.pose[3:]) < 0:
+            new[3:] = -new[3:]
+        dt = self.task.dt
+        vel = np.concatenate([(new[:3] - self.pose[:3]) / dt,
+                              rotation_error(new[3:], self.pose[3:]) / dt])
+        self._command(new, vel * float(feedforward), frame, tuple(control), force)
+        self.pose = new
 
     def finish(self) -> Demonstration:
         """Close the last segment and build the demonstration."""

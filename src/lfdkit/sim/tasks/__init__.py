@@ -1,14 +1,15 @@
 """The simulated tasks, one file each, found by name.
 
 >>> from lfdkit.sim.tasks import TASKS
->>> {"reach", "push", "box_stack"} <= set(TASKS)
-True
+>>> sorted(TASKS)
+['box_flip', 'box_stack', 'light_bulb', 'push', 'reach']
 """
 
 from __future__ import annotations
 
 from lfdkit.errors import LfdkitError
 from lfdkit.sim.tasks.base import Task
+from lfdkit.sim.tasks.box_flip import BoxFlip
 from lfdkit.sim.tasks.box_stack import BoxStack
 from lfdkit.sim.tasks.light_bulb import LightBulb
 from lfdkit.sim.tasks.push import Push
@@ -16,7 +17,7 @@ from lfdkit.sim.tasks.reach import Reach
 
 __all__ = ["TASKS", "Task", "UnknownTaskError", "make_task"]
 
-TASKS: dict[str, type[Task]] = {c.name: c for c in (BoxStack, LightBulb, Push, Reach)}
+TASKS: dict[str, type[Task]] = {c.name: c for c in (BoxFlip, BoxStack, LightBulb, Push, Reach)}
 
 
 class UnknownTaskError(LfdkitError, KeyError):
