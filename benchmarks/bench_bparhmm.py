@@ -164,7 +164,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{'Mocap6 hmmlearn':<34}  {hl['error']}")
         print(f"{'Mocap6 pyhsmm':<34}  {res['pyhsmm']['error']}")
         print(f"  chain scores {[round(s, 1) for s in mo['chain_scores']]}, kept chain "
-              f"{mo['chain']}; wall {mo['wall_seconds']:.1f} s "
+              f"{mo['chain']}; chain Hamming (sampled z) "
+              f"{[round(h, 3) for h in mo['chain_hamming']]}")
+        print(f"  wall {mo['wall_seconds']:.1f} s "
               f"({1000 * mo['seconds_per_iter']:.1f} ms/iter wall per chain)")
     else:
         print(f"Mocap6: {mo['skipped']}")

@@ -30,10 +30,12 @@ def evaluate_mocap6(directory: str | os.PathLike, *, n_iter: int = 1000, n_chain
                     verbose=verbose, **params).fit(demos)
     true = [metrics.labels_from_segments(d.truth, len(d)) for d in demos]
     s = metrics.summary(true, model.labels_, tol=5)
+    per_chain = [metrics.hamming(true, lab) for lab in model.chain_labels_]
     return {"hamming": s["hamming"], "ari": s["ari"], "boundary_f1": s["boundary_f1"],
             "modes": model.n_modes_, "true_behaviours": s["n_true_labels"],
             "loglik": model.loglik_, "score": model.score_, "chain": model.chain_,
-            "chain_scores": model.chain_scores_, "seconds_per_iter": model.seconds_per_iter_,
+            "chain_scores": model.chain_scores_, "chain_hamming": per_chain,
+            "seconds_per_iter": model.seconds_per_iter_,
             "cpu_seconds_per_iter": model.cpu_seconds_per_iter_,
             "wall_seconds": model.wall_seconds_, "n_iter": n_iter, "n_chains": n_chains,
             "n_workers": n_workers, "seed": seed}

@@ -100,6 +100,7 @@ class BPARHMM(Segmenter):
     labels_ : per training demo, the per-frame mode ``(T_i,)``.
     scale_ : ``(d,)`` the preprocessing scale.
     loglik_, score_ : the kept sample's log-likelihood and score; ``chain_scores_`` per chain.
+    chain_labels_ : per chain, its best sample's per-frame modes of each demo (diagnostics).
     seconds_per_iter_, cpu_seconds_per_iter_ : wall and CPU time per iteration (mean over
         chains; CPU time is the fair measure on a busy machine).
     """
@@ -199,6 +200,9 @@ class BPARHMM(Segmenter):
         b = int(np.argmax(best_scores))
         res = results[b]
         self.chain_scores_ = best_scores
+        r0 = int(self.order)
+        self.chain_labels_ = [[np.concatenate([np.full(r0, z[0]), z]) for z in c.z]
+                              for c in results]
         self.chain_ = b
         self.score_ = best_scores[b]
         self.trace_ = {"loglik": res.loglik.tolist(), "n_modes": res.n_modes.tolist()}
