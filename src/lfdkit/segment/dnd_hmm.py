@@ -20,13 +20,17 @@ number of states is chosen by BIC over ``k_range``::
     BIC(K) = -2 log L + n_params(K) log(n_points)
 
 MP extraction (Sec. 2.3): a state's frame is its largest mixture weight (the weight is the
-confidence), its target the mean of that DND, and each axis is force-controlled when the target
+confidence), its target the mean of that DND (``end_mean``, ``end_quat``: where its segments
+ended in that frame, kept beside it), and each axis is force-controlled when the target
 force exceeds ``force_threshold`` (2.5 N) while the assigned segments' mean speed along that
 axis is below ``velocity_threshold`` (1e-3 m/s); otherwise position-controlled.
 
-The orientation entity uses the same machinery with rotations relative to each frame, fitted
-with the Euclidean DND on rotation vectors (a first-order stand-in for the 9-vector model of
-:class:`~lfdkit.segment.dnd.DirectionalNormalRotation`, which is used for the targets).
+The orientation entity uses the same machinery with the rotation relative to each frame,
+expressed as a rotation vector about a reference rotation per frame (the chordal mean of the
+demonstrations' orientations in it, so that no segment crosses the 180-degree cut of rotation
+vectors), fitted with the Euclidean DND; ``goal_quat`` is the target as a quaternion in the
+frame. The 9-vector model of :class:`~lfdkit.segment.dnd.DirectionalNormalRotation` is the
+exact orientation DND; it is not yet used inside the HMM.
 """
 
 from __future__ import annotations
@@ -45,7 +49,7 @@ from lfdkit.data.taskspace import project
 from lfdkit.errors import LfdkitError
 from lfdkit.segment.base import Segmenter, register_segmenter
 from lfdkit.segment.dnd import DirectionalNormal
-from lfdkit.segment.zvc import ZVC, angular_velocity, hann_smooth, tare_wrench
+from lfdkit.segment.zvc import ZVC, hann_smooth, tare_wrench
 
 __all__ = ["DNDHMM", "forward_backward"]
 
@@ -161,9 +165,13 @@ class DNDHMM(Segmenter):
                 x = np.concatenate([ts.position[arm][f], self.force_scale * force], axis=1)
                 v = np.gradient(hann_smooth(x, max(3, int(round(0.1 / dt)))), t, axis=0)
             elif self.entity == "orientation":
-                q = ts.orientation[arm][f]
-                x = Rotation.from_quat(q, scalar_first=True).as_rotvec()
-                v = angular_velocity(t, q)
+                # rotation vectors about a reference rotation per frame (the chordal mean of
+                # the demos' orientations in it): rotation vectors about the identity jump
+                # where the rotation passes 180 degrees, as a gripper pointing down does
+                r = Rotation.from_quat(ts.orientation[arm][f], scalar_first=True)
+                ref = self.orientation_ref_[f]
+                x = (ref.inv() * r).as_rotvec()
+                v = np.gradient(hann_smooth(x, max(3, int(round(0.1 / dt)))), t, axis=0)
             else:
                 raise LfdkitError(f"unknown entity {self.entity!r}; use position, "
                                   "orientation or hand")
@@ -282,6 +290,11 @@ class DNDHMM(Segmenter):
             self.frames_ = ["world"]
         else:
             self.frames_ = list(self.frames or demos[0].frame_names())
+        if self.entity == "orientation":
+            self.orientation_ref_ = {}
+            for f in self.frames_:
+                qs = np.concatenate([project(d, [f]).orientation[self.arm_][f] for d in demos])
+                self.orientation_ref_[f] = Rotation.from_quat(qs, scalar_first=True).mean()
         self._seqs = self._observations(demos)
         n_points = sum(len(o.x[0]) for s in self._seqs for o in s)
         rng = np.random.default_rng(self.random_state)
@@ -289,9 +302,12 @@ class DNDHMM(Segmenter):
                                for j in range(len(self.frames_))], axis=1)
         n_distinct = len(np.unique(np.round(ends, 4), axis=0))
         if self.n_states == "auto":
-            # more states than distinct segment ends cannot be told apart
-            ks = list(range(self.k_range[0], max(self.k_range[0], min(self.k_range[1],
-                                                                        n_distinct)) + 1))
+            # more states than distinct segment ends cannot be told apart; and a primitive
+            # is something several demos share, so no more states than the longest demo has
+            # segments (BIC alone lets each demo of a handful have its own state)
+            longest = max(len(s) for s in self._seqs)
+            hi = min(self.k_range[1], n_distinct, longest)
+            ks = list(range(self.k_range[0], max(self.k_range[0], hi) + 1))
         else:
             ks = [int(self.n_states)]
         self.bic_ = {}
@@ -337,9 +353,23 @@ class DNDHMM(Segmenter):
                 control = tuple("force" if abs(mean[3 + a]) > self.force_threshold
                                 and speed[a] < self.velocity_threshold else "position"
                                 for a in range(3))
-            self.mps_.append({"label": f"{self.entity[:3]}{s}", "frame": self.frames_[j],
-                              "confidence": float(pi[s, j]), "target": mean.tolist(),
-                              "control": control, "n_segments": len(assigned)})
+            mp = {"label": f"{self.entity[:3]}{s}", "frame": self.frames_[j],
+                  "confidence": float(pi[s, j]), "target": mean.tolist(),
+                  "control": control, "n_segments": len(assigned)}
+            # where the assigned segments ended, in the state's frame: the replay goal
+            ends = (np.mean([o.x[j][-1] for o in assigned], axis=0) if assigned
+                    else self.dnds_[s][j].mean_.copy())
+            if self.entity == "position":
+                ends = ends.copy()
+                ends[3:] /= self.force_scale
+            mp["end_mean"] = ends.tolist()
+            if self.entity == "orientation":
+                ref = self.orientation_ref_[self.frames_[j]]
+                mp["goal_quat"] = (ref * Rotation.from_rotvec(mean[:3])).as_quat(
+                    scalar_first=True).tolist()
+                mp["end_quat"] = (ref * Rotation.from_rotvec(ends[:3])).as_quat(
+                    scalar_first=True).tolist()
+            self.mps_.append(mp)
 
     def _segments(self, seq: list[_Obs], lab: np.ndarray) -> list[Segment]:
         out = []

@@ -106,16 +106,19 @@ def entity_signals(demo: Demonstration, arm: str, *, hann_seconds: float = 0.5,
     return out, wrench
 
 
-def _crossings(speed: np.ndarray, threshold: float) -> list[int]:
-    """Where a new motion starts: ``speed`` rises above ``threshold`` after a rest that followed
-    an earlier motion. Each segment is then one motion and the rest after it (the robot has
-    converged to that primitive's attractor); an initial rest joins the first motion."""
+def _crossings(speed: np.ndarray, threshold: float, min_len: int = 1) -> list[int]:
+    """Where a new motion starts: ``speed`` rises above ``threshold`` after a rest. Each segment
+    is then one motion and the rest after it (the entity has converged to that primitive's
+    attractor). A rest at the very start is a segment of its own when it lasts ``min_len``
+    samples or more (a hand kept open while the arm approaches), else it joins the first
+    motion."""
     moving = speed > threshold
     rises = np.flatnonzero(~moving[:-1] & moving[1:]) + 1
     if not moving.any():
         return []
     first_motion = int(np.argmax(moving))
-    return [int(i) for i in rises if i > first_motion]
+    keep_first = first_motion >= min_len
+    return [int(i) for i in rises if i > first_motion or (keep_first and i == first_motion)]
 
 
 def _merge_short(bounds: list[int], n: int, min_len: int) -> list[int]:
@@ -157,7 +160,7 @@ class ZVC(Segmenter):
                  speed_threshold: dict[str, float] | None = None,
                  contact_threshold: float = 2.0, hann_seconds: float = 0.5,
                  force_scale: float = 1 / 40, torque_scale: float = 1 / 4,
-                 min_seconds: float = 0.15) -> None:
+                 min_seconds: float = 0.3) -> None:
         self.entities = entities
         self.speed_threshold = speed_threshold
         self.contact_threshold = contact_threshold
@@ -167,7 +170,7 @@ class ZVC(Segmenter):
         self.min_seconds = min_seconds
 
     def fit(self, demos) -> ZVC:
-        self.thresholds_ = {"position": 0.01, "orientation": 0.05, "hand": 0.2,
+        self.thresholds_ = {"position": 0.02, "orientation": 0.1, "hand": 0.2,
                             **(self.speed_threshold or {})}
         return self
 
@@ -191,7 +194,7 @@ class ZVC(Segmenter):
             # rest is judged on the motion alone (position, rotation, opening); forces
             # contribute their contact changes below
             speed = np.linalg.norm(vel[:, :3], axis=1)
-            bounds = _crossings(speed, self.thresholds_[entity])
+            bounds = _crossings(speed, self.thresholds_[entity], min_len)
             if entity == "position":
                 bounds += contact_changes
             out[entity] = _merge_short(bounds, n, min_len)

@@ -2,8 +2,12 @@
 
 1. Segment each entity (position/force, orientation/torque, hand) with the DND-HMM
    (:class:`lfdkit.segment.dnd_hmm.DNDHMM`), BIC choosing the number of primitives.
-2. Turn each state into a primitive: its frame, its target (the DND's mean) as the goal in that
-   frame, per-axis force or position control, the force target on force axes.
+2. Turn each state into a primitive: its frame, its goal in that frame, per-axis force or
+   position control, the force target (the DND's mean force) on force axes. The goal is where
+   the state's segments ended in its frame (``goal_from="ends"``, the default) or the DND's
+   mean (``goal_from="dnd"``, the paper's choice). On the simulated teacher, whose paths bend
+   sideways by up to 12% of their length, the DND mean of a plain reach lay up to 10 cm from
+   the goal while its segments converged onto it; the DND still chooses frames and control.
 3. Build the :class:`~lfdkit.structure.sequence_graph.SequenceGraph` from the three label
    sequences and train its transition classifiers.
 
@@ -19,7 +23,6 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from lfdkit.data.demonstration import Demonstration
 from lfdkit.errors import LfdkitError
@@ -53,7 +56,8 @@ def learn_sequence_graph(demos: Sequence[Demonstration], *, task: str | None = N
                          k_range: tuple[int, int] = (1, 15), n_states: dict[str, int] | None
                          = None, n_restarts: int = 3, classifier: str = "logistic",
                          attractor_alpha: float = 6.0, orientation_rate: float = 3.0,
-                         close_below: float = 0.9, random_state: int = 0,
+                         close_below: float = 0.9, goal_from: str = "ends",
+                         random_state: int = 0,
                          progress: Any = None) -> Skill:
     """Learn a :class:`~lfdkit.structure.skill.Skill` of kind "sequence_graph" (see module)."""
     demos = list(demos)
@@ -90,7 +94,8 @@ def learn_sequence_graph(demos: Sequence[Demonstration], *, task: str | None = N
             target = np.asarray(mp["target"], dtype=float)
             fname = mp["frame"]
             if entity == "position":
-                goal = target[:3].copy()
+                goal = (np.asarray(mp["end_mean"], float)[:3] if goal_from == "ends"
+                        else target[:3].copy())
                 goals["position"][mp["label"]] = goal.copy()  # in the features' coordinates
                 if demos[0].frame(fname).cylindrical:
                     r, th, h = goal
@@ -106,9 +111,10 @@ def learn_sequence_graph(demos: Sequence[Demonstration], *, task: str | None = N
                 prims[entity][mp["label"]] = {"type": "position", "frame": fname,
                                               "attractor": att}
             elif entity == "orientation":
-                q = Rotation.from_rotvec(target[:3]).as_quat(scalar_first=True)
+                key = "end_quat" if goal_from == "ends" else "goal_quat"
                 prims[entity][mp["label"]] = {"type": "orientation", "frame": fname,
-                                              "goal": q.tolist(), "rate": orientation_rate}
+                                              "goal": list(mp[key]),
+                                              "rate": orientation_rate}
             else:
                 opening = 0.0 if target[0] < close_below * max_open else 1.0
                 prims[entity][mp["label"]] = {"type": "hand", "frame": "world",

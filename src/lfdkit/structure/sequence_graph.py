@@ -21,11 +21,13 @@ the labels by chance and the classifier then fires in the wrong place; and a lin
 on raw positions cannot say "near the goal" when demonstrations approach it from different
 sides. A logistic regression (scikit-learn) is the default; a k-nearest-neighbour classifier is
 the alternative; both are saved as arrays, no pickle. The start node is chosen the same way from
-the demos' first samples when they start differently.
+the demos' first samples when they start differently (among the start nodes that began at least
+two demos, when some did).
 """
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Sequence
 from typing import Any
 
@@ -69,7 +71,7 @@ def state_features(demo: Demonstration, frames: Sequence[str], arm: str, *,
 def _moving(demo: Demonstration, arm: str) -> np.ndarray:
     """Per sample, whether the hand moves (the ZVC's rest thresholds on each entity)."""
     sig, _ = entity_signals(demo, arm)
-    thresholds = {"position": 0.01, "orientation": 0.05, "hand": 0.2}
+    thresholds = {"position": 0.02, "orientation": 0.1, "hand": 0.2}
     out = np.zeros(len(demo), dtype=bool)
     for entity, (_, vel) in sig.items():
         out |= np.linalg.norm(vel[:, :3], axis=1) > thresholds[entity]
@@ -252,13 +254,21 @@ class SequenceGraph:
         for i, (xs_list, ys_list) in samples.items():
             z = self._expand(i, np.concatenate(xs_list))
             mu, sd = z.mean(axis=0), z.std(axis=0)
-            self.node_scaling_[i] = (mu, np.where(sd > 1e-9, sd, 1.0))
+            # scale floors: 1 cm, a factor e in distance, 1 N, 10% of the hand's range; a
+            # feature that barely varied in the demos (the wrench in free air) must not
+            # dominate the decision when it varies a little more in a new situation
+            d = len(self.columns_[i])
+            floor = np.r_[np.full(d, 0.01), 1.0, np.full(3, 1.0), 0.1]
+            self.node_scaling_[i] = (mu, np.maximum(sd, floor))
             self.classifiers_[i] = self._train((z - mu) / self.node_scaling_[i][1],
                                                np.concatenate(ys_list))
-        starts = sorted(set(self.start_nodes_))
+        # a start seen in a single demo (while others recur) is a segmentation accident
+        counts = Counter(self.start_nodes_)
+        starts = sorted(n for n, c in counts.items() if c >= 2) or sorted(counts)
         if len(starts) > 1:
-            x0 = np.stack([(f[0] - self.mean_) / self.scale_ for f in feats])
-            self.start_classifier_ = self._train(x0, np.array(self.start_nodes_))
+            keep = [i for i, n in enumerate(self.start_nodes_) if n in starts]
+            x0 = np.stack([(feats[i][0] - self.mean_) / self.scale_ for i in keep])
+            self.start_classifier_ = self._train(x0, np.array(self.start_nodes_)[keep])
         else:
             self.start_classifier_ = _Fitted("logistic", np.array(starts), {})
         return self

@@ -1,0 +1,1 @@
+"""Plots: skill graphs, segmentation timelines."""
