@@ -2,9 +2,9 @@
 
 Notation (one arm, n = 7 joints): ``q`` joint angles, ``M (n, n)`` the joint-space inertia
 (``mj_fullM``), ``J (6, n)`` the end-effector Jacobian (``mj_jacSite``; rows: linear, angular,
-world axes), ``Lambda = (J M^-1 J^T)^-1`` the task-space inertia, ``R`` the rotation of the
-command frame and ``S = diag(s)``, ``s_i`` in {0, 1}, the selection matrix on that frame's axes
-(1 = position control, 0 = force control).
+world axes), ``Lambda = (J M^-1 J^T)^+`` the task-space inertia (pseudo-inverse, rcond
+10^-4), ``R`` the rotation of the command frame and ``S = diag(s)``, ``s_i`` in {0, 1}, the
+selection matrix on that frame's axes (1 = position control, 0 = force control).
 
 Manschitz et al. (2020), eq. 2, in world coordinates with ``P = R6 S R6^T``
 (``R6 = diag(R, R)``)::
@@ -30,6 +30,8 @@ import numpy as np
 from lfdkit.sim.robot import HOME, TORQUE_LIMITS, RobotNames
 
 __all__ = ["Gains", "LinearLaw", "OperationalSpaceController", "rotation_error"]
+
+_NEG_LIMITS = -TORQUE_LIMITS
 
 
 @dataclass(frozen=True)
@@ -116,6 +118,7 @@ class OperationalSpaceController:
         mujoco.mj_fullM(self.model, data, self._M)
         M = self._M[np.ix_(self.dofs, self.dofs)]
         Minv_Jt = np.linalg.solve(M, J.T)
+        # Truncated pseudo-inverse: bounded near singular postures.
         lam = np.linalg.pinv(J @ Minv_Jt, rcond=1e-4)
         e = np.empty(6)
         e[:3] = pos - data.site_xpos[self.site]
@@ -140,15 +143,15 @@ class OperationalSpaceController:
         tau0 = J.T @ F0 + NtM @ (g.kp_null * (posture - q0))
         K = -J.T @ (lamP * self._kp) @ J - g.kp_null * NtM
         D = -J.T @ (lamP * self._kd + Pf * self._kdf) @ J - g.kd_null * NtM
-        return LinearLaw(tau0, q0, K, D, self.qadr, self.dofs)
+        return LinearLaw(tau0 - K @ q0, K, D, self.qadr, self.dofs)
 
 
 @dataclass(frozen=True)
 class LinearLaw:
-    """``tau(q, qdot) = clip(tau_0 + K (q - q_0) + D qdot)``, valid for one control period."""
+    """``tau(q, qdot) = clip(c + K q + D qdot)`` with ``c = tau_0 - K q_0``, valid for one
+    control period."""
 
-    tau0: np.ndarray
-    q0: np.ndarray
+    c: np.ndarray
     K: np.ndarray
     D: np.ndarray
     qadr: np.ndarray
@@ -156,5 +159,5 @@ class LinearLaw:
 
     def torque(self, data: mujoco.MjData) -> np.ndarray:
         """Joint torques ``(7,)`` for the current physics step."""
-        tau = self.tau0 + self.K @ (data.qpos[self.qadr] - self.q0) + self.D @ data.qvel[self.dofs]
-        return np.clip(tau, -TORQUE_LIMITS, TORQUE_LIMITS)
+        tau = self.c + self.K @ data.qpos[self.qadr] + self.D @ data.qvel[self.dofs]
+        return np.minimum(np.maximum(tau, _NEG_LIMITS), TORQUE_LIMITS)

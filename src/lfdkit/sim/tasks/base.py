@@ -303,12 +303,13 @@ class Task:
             t = self._target[a]
             laws.append((c.act, c.plan(d, t["pos"], t["quat"], t["vel"], t["rot"], t["sel"],
                                        t["force"])))
+        alpha = self._alpha
         for _ in range(self.n_substeps):
             for act, law in laws:
                 d.ctrl[act] = law.torque(d)
             mujoco.mj_step(m, d)
-            for a in self.arms:
-                self._wrench[a] += self._alpha * (self._raw_wrench(a) - self._wrench[a])
+            for a, w in self._wrench.items():
+                w += alpha * (self._raw_wrench(a) - w)
             self.after_step()
 
     # ----------------------------------------------------------------- helpers
