@@ -41,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(ok)
         print(f"{metric:<44} {value:>12}   target {target:<10} {'ok' if ok else 'MISSED'}")
 
-    steps = seconds = 0.0
+    steps = seconds = cpu = 0.0
     for recipe, name in (("addition", "addition"), ("sort", "sort"), ("max", "max")):
         if recipe not in models:
             print(f"{recipe}: no model (train it with `lfdkit npi train {recipe}`)")
@@ -64,6 +64,7 @@ def main(argv: list[str] | None = None) -> int:
             acc = sum(r["accuracy"] * r["n"] for r in results) / sum(r["n"] for r in results)
             steps += sum(r["steps"] for r in results)
             seconds += sum(r["seconds"] for r in results)
+            cpu += sum(r["cpu_seconds"] for r in results)
             total = sum(r["n"] for r in results)
             line(f"{name}: accuracy at length {label} ({total} problems)", f"{100 * acc:.1f}%",
                  f">= {100 * target:.0f}%", acc >= target)
@@ -76,7 +77,10 @@ def main(argv: list[str] | None = None) -> int:
                  drop <= 1.0)
     if seconds:
         rate = steps / seconds
-        line("inference speed (all runs above)", f"{rate:,.0f} steps/s", ">= 1000", rate >= 1000)
+        line("inference speed, wall clock (runs above)", f"{rate:,.0f} steps/s", ">= 1000",
+             rate >= 1000)
+        print(f"{'inference speed per CPU second':<44} {steps / max(cpu, 1e-9):>8,.0f} steps/s"
+              f"   (this process's CPU time; the cores are shared)")
     print("canonicalisation: not implemented (no target measured)")
     return 0 if all(rows) else 1
 

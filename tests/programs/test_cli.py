@@ -32,7 +32,7 @@ def test_max_needs_a_base(capsys, tmp_path):
 def test_train_then_eval(tmp_path, capsys):
     pytest.importorskip("torch")
     out = tmp_path / "add"
-    assert main(["npi", "train", "addition", "--examples", "1", "--iterations", "4",
+    assert main(["npi", "train", "addition", "--examples", "1", "--iterations", "1",
                  "--seed", "3", "-o", str(out)]) == 0
     text = capsys.readouterr().out
     assert "ADD1" in text and (out / "model.safetensors").is_file()

@@ -13,7 +13,12 @@ from lfdkit.programs.npi.experiment import new_model  # noqa: E402
 from lfdkit.programs.npi.interpreter import run_program  # noqa: E402
 from lfdkit.programs.npi.model import NPI, NPIConfig, NumpyCore  # noqa: E402
 from lfdkit.programs.npi.sort import ArrayEnv, sort_trace  # noqa: E402
-from lfdkit.programs.npi.train import CallSet, fit, freeze_except  # noqa: E402
+from lfdkit.programs.npi.train import (  # noqa: E402
+    CallSet,
+    called_programs,
+    fit,
+    freeze_except,
+)
 
 torch.set_num_threads(1)
 
@@ -101,7 +106,8 @@ def test_frozen_core_trains_only_new_rows():
     model = tiny(("array",), seed=1)
     rows = model.add_programs(["array/RJMP", "array/MAX"], seed=0)
     before = {k: v.clone() for k, v in model.state_dict().items()}
-    freeze_except(model, rows)
+    top = model.index("array/BUBBLESORT")
+    freeze_except(model, rows, key_rows=[top])
     data = CallSet.from_traces([sort_trace([2, 1, 3])], model.config.programs)
     from lfdkit.programs.npi.sort import max_trace
     new = CallSet.from_traces([max_trace([2, 1, 3])], model.config.programs)
@@ -110,8 +116,11 @@ def test_frozen_core_trains_only_new_rows():
     old = [i for i in range(len(model.config.programs)) if i not in rows]
     for k in before:
         if k in ("m_prog", "m_key"):
-            assert torch.equal(before[k][old], after[k][old])
+            frozen = old if k == "m_prog" else [i for i in old if i != top]
+            assert torch.equal(before[k][frozen], after[k][frozen])
             assert not torch.equal(before[k][rows], after[k][rows])
         else:
             assert torch.equal(before[k], after[k]), k
+    assert not torch.equal(before["m_key"][top], after["m_key"][top])
+    assert top not in called_programs(data)  # nothing calls the top-level program
     assert ArrayEnv([1]).sorted_ok()

@@ -16,7 +16,7 @@ from lfdkit.programs.npi.interpreter import run_program
 from lfdkit.programs.npi.model import NPI, NPIConfig, NumpyCore
 from lfdkit.programs.npi.tasks import DOMAINS, TASKS
 from lfdkit.programs.npi.trace import ACT
-from lfdkit.programs.npi.train import CallSet, TrainLog, fit, freeze_except
+from lfdkit.programs.npi.train import CallSet, TrainLog, called_programs, fit, freeze_except
 
 SINGLE = ("addition", "sort")
 RECIPES = ("addition", "sort", "multi", "max")
@@ -50,22 +50,29 @@ def train_task(recipe: str, *, examples: int | None = None, seed: int = 0,
     addition and 64 for sorting). For ``"max"``, ``base`` is a trained model with the array
     domain (a sort or multi model); it is modified in place.
     """
+    import time
+
     import torch
 
     torch.set_num_threads(1)
+    start = time.perf_counter()
+
+    def left() -> float | None:  # the budget covers making the traces too
+        return None if max_seconds is None else max_seconds - (time.perf_counter() - start)
+
     if recipe not in RECIPES:
         raise NPIError(f"unknown NPI task {recipe!r}; choose one of {', '.join(RECIPES)}")
     if recipe in SINGLE:
         model = new_model([TASKS[recipe].domain], seed)
         traces = task_traces(recipe, examples, seed)
         log = fit(model, CallSet.from_traces(traces, model.config.programs), seed=seed,
-                  iterations=iterations, max_seconds=max_seconds, callback=callback)
+                  iterations=iterations, max_seconds=left(), callback=callback)
         tasks = [recipe]
     elif recipe == "multi":
         model = new_model(["addition", "array"], seed)
         traces = task_traces("addition", examples, seed) + task_traces("sort", examples, seed)
         log = fit(model, CallSet.from_traces(traces, model.config.programs), seed=seed,
-                  iterations=iterations, max_seconds=max_seconds, callback=callback)
+                  iterations=iterations, max_seconds=left(), callback=callback)
         tasks = ["addition", "sort"]
     else:
         if base is None or "array" not in base.config.domains:
@@ -73,22 +80,28 @@ def train_task(recipe: str, *, examples: int | None = None, seed: int = 0,
                            "(--base MODEL_DIR)")
         model = base
         rows = model.add_programs(["array/RJMP", "array/MAX"], seed=seed)
-        freeze_except(model, rows)
         data = CallSet.from_traces(task_traces("max", examples, seed, tuple(range(2, 11))),
                                    model.config.programs)
         replay = CallSet.from_traces(task_traces("sort", 4, seed + 1), model.config.programs)
-        log = fit(model, data, seed=seed, iterations=iterations, max_seconds=max_seconds,
+        # Only the new programs' calls are learned; old calls are replayed so that the new
+        # keys do not capture them. Keys never learned before (BUBBLESORT's) may move.
+        data.by_program = {p: data.by_program[p] for p in rows}
+        unlearned = [j for j in model.config.domain_programs("array")
+                     if j not in rows and j not in called_programs(replay)]
+        freeze_except(model, rows, unlearned)
+        log = fit(model, data, seed=seed, iterations=iterations, max_seconds=left(),
                   replay=replay, lr=1e-2, callback=callback)
         tasks = [t for t in ("addition", "sort") if TASKS[t].domain in model.config.domains]
         tasks.append("max")
         model.requires_grad_(True)
     meta = {"recipe": recipe, "tasks": tasks, "seed": seed, "examples": examples,
-            "train": _log_dict(log)}
+            "train": _log_dict(log, time.perf_counter() - start)}
     return model, meta
 
 
-def _log_dict(log: TrainLog) -> dict:
-    return {"iterations": log.iterations, "seconds": round(log.seconds, 1),
+def _log_dict(log: TrainLog, total: float) -> dict:
+    return {"iterations": log.iterations, "seconds": round(total, 1),
+            "fit_seconds": round(log.seconds, 1),
             "errors": log.last_errors(), "history": log.history}
 
 
@@ -98,7 +111,8 @@ def accuracy(model_or_core, task: str, length: int, n: int, seed: int = 1234,
 
     A problem counts as solved when the run returns and the environment is right; a run that
     exceeds its step budget (four times the reference trace, plus 100) counts as wrong.
-    Returns ``{"accuracy", "n", "steps", "seconds"}``.
+    Returns ``{"accuracy", "n", "steps", "seconds", "cpu_seconds"}`` (wall clock and this
+    process's CPU time; they differ when other processes share the cores).
     """
     import time
 
@@ -106,7 +120,7 @@ def accuracy(model_or_core, task: str, length: int, n: int, seed: int = 1234,
     t = TASKS[task]
     rng = np.random.default_rng([seed, length, list(TASKS).index(task)])
     ok = steps = 0
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     for _ in range(n):
         problem = t.sample(rng, length)
         budget = 4 * t.trace(problem).n_steps + 100
@@ -117,4 +131,5 @@ def accuracy(model_or_core, task: str, length: int, n: int, seed: int = 1234,
         except NPIError:
             steps += budget
     secs = time.perf_counter() - start
-    return {"accuracy": ok / n, "n": n, "steps": steps, "seconds": round(secs, 3)}
+    return {"accuracy": ok / n, "n": n, "steps": steps, "seconds": round(secs, 3),
+            "cpu_seconds": round(time.process_time() - cpu, 3)}

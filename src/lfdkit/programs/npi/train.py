@@ -118,15 +118,26 @@ def step_losses(model: NPI, b: dict):
     return loss, ok
 
 
-def freeze_except(model: NPI, rows: list[int]) -> None:
-    """Train only rows ``rows`` of M_prog and M_key; everything else is frozen."""
+def freeze_except(model: NPI, rows: list[int], key_rows: list[int] | None = None) -> None:
+    """Train only rows ``rows`` of M_prog and ``rows + key_rows`` of M_key; freeze the rest.
+
+    ``key_rows`` are old programs whose keys were never learned: a top-level program such as
+    BUBBLESORT is never called in its own traces, so its key is still the random initial one,
+    which a frozen ``f_prog`` need not be able to reach when MAX must call it.
+    """
     for p in model.parameters():
         p.requires_grad_(False)
-    keep = torch.zeros(len(model.config.programs), 1)
-    keep[rows] = 1.0
-    for p in (model.m_prog, model.m_key):
+    n = len(model.config.programs)
+    for p, trained in ((model.m_prog, rows), (model.m_key, list(rows) + list(key_rows or []))):
+        keep = torch.zeros(n, 1)
+        keep[trained] = 1.0
         p.requires_grad_(True)
         p.register_hook(lambda g, keep=keep: g * keep)
+
+
+def called_programs(data: CallSet) -> set[int]:
+    """Programs that some step of ``data`` calls (whose keys training on it learns)."""
+    return {int(p) for p in np.unique(data.next_prog[data.end < 0.5])}
 
 
 @dataclass
@@ -161,9 +172,11 @@ def fit(model: NPI, data: CallSet, *, iterations: int = 20000, batch_size: int =
     """Train ``model`` on ``data`` with the adaptive curriculum; returns a :class:`TrainLog`.
 
     Stops after ``iterations``, after ``max_seconds``, or once every program's step error has
-    been 0 for ``patience`` checks in a row. ``replay`` (optional) adds calls of old programs to
-    each batch (for new programs learned with a frozen core: the new keys must not capture old
-    calls). ``callback(iteration, {program: error})`` is called at every check.
+    been 0 for ``patience`` checks in a row; then restores the parameters of the latest check
+    with the lowest summed error (the error rates bounce as Adam keeps moving). ``replay``
+    (optional) adds calls of old programs to each batch (for new programs learned with a
+    frozen core: the new keys must not capture old calls). ``callback(iteration,
+    {program: error})`` is called at every check.
     """
     rng = np.random.default_rng(seed)
     torch.manual_seed(seed)
@@ -174,6 +187,7 @@ def fit(model: NPI, data: CallSet, *, iterations: int = 20000, batch_size: int =
     log = TrainLog()
     start = time.perf_counter()
     clean = 0
+    best = None
     for it in range(1, iterations + 1):
         chosen = rng.choice(len(progs), size=batch_size, p=weights)
         rows = np.array([rng.choice(data.by_program[progs[k]]) for k in chosen])
@@ -189,7 +203,8 @@ def fit(model: NPI, data: CallSet, *, iterations: int = 20000, batch_size: int =
         nn.utils.clip_grad_norm_(params, 1.0)
         opt.step()
         log.iterations = it
-        if it % eval_every == 0 or it == iterations:
+        out_of_time = max_seconds is not None and time.perf_counter() - start > max_seconds
+        if it % eval_every == 0 or it == iterations or out_of_time:
             errs = program_errors(model, data, rng)
             if replay is not None:
                 errs.update({k + 0: v for k, v in program_errors(model, replay, rng).items()
@@ -203,10 +218,18 @@ def fit(model: NPI, data: CallSet, *, iterations: int = 20000, batch_size: int =
             weights = z / z.sum()
             if callback is not None:
                 callback(it, named)
+            score = sum(errs.values())
+            if best is None or score <= best[0]:
+                best = (score, {k: v.detach().clone() for k, v in model.state_dict().items()})
             clean = clean + 1 if all(v == 0.0 for v in errs.values()) else 0
             if clean >= patience:
                 break
-            if max_seconds is not None and log.seconds > max_seconds:
+            if out_of_time:
                 break
+    if best is not None:  # the parameters of the check with the fewest errors
+        model.load_state_dict(best[1])
+        log.history.append({**log.history[-1], "restored": True,
+                            "errors": next(h["errors"] for h in reversed(log.history)
+                                           if sum(h["errors"].values()) == best[0])})
     log.seconds = time.perf_counter() - start
     return log
