@@ -1,11 +1,14 @@
-"""``lfdkit demo``: the main job, end to end, on what the library can do so far.
+"""``lfdkit demo``: the main job, end to end, on a simulated task.
 
-Today: write synthetic demonstrations with ground truth, validate and summarise them, and
-project them into every task space. Later issues grow this into teach -> learn -> replay.
+Teach (the scripted teacher demonstrates N times), learn (DND-HMM per entity with BIC, sequence
+graph with transition classifiers), replay on new layouts, and write a folder with the demos,
+the skill, a segmentation plot, the graph picture, one replay video and a JSON summary.
 """
 
 from __future__ import annotations
 
+import json
+import time
 from pathlib import Path
 
 import typer
@@ -13,33 +16,98 @@ import typer
 
 def demo(out: Path = typer.Option(Path("build/demo"), "-o", "--output",
                                   help="Folder for the demo's files."),
+         task: str = typer.Option("reach", "--task", help="Task to teach (lfdkit tasks)."),
+         n_demos: int = typer.Option(4, "--demos", help="Teacher demonstrations."),
+         trials: int = typer.Option(20, "--trials", help="New layouts to replay on."),
+         workers: int = typer.Option(1, "--workers", help="Worker processes for replay."),
+         video: bool = typer.Option(True, "--video/--no-video", help="Render one replay."),
          seed: int = typer.Option(0, "--seed")) -> None:
-    """Run the built-in demonstration of the pipeline."""
+    """Teach a task, learn a skill, replay it on new layouts; write plots, video, summary."""
     from rich.console import Console
+    from rich.table import Table
+    from tqdm import tqdm
 
-    from lfdkit.commands.data import _summary
-    from lfdkit.data import DemoStore, project
-    from lfdkit.data.synthetic import pick_and_place
+    from lfdkit.data import DemoStore
+    from lfdkit.eval.replay import evaluate_skill, replay_once
+    from lfdkit.sim import teach
+    from lfdkit.structure.learn import learn_sequence_graph
+    from lfdkit.viz.graph import draw_sequence_graph
+    from lfdkit.viz.segments import plot_segmentation
 
     con = Console()
     out.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
     path = out / "demos.h5"
-    if path.exists():
-        path.unlink()
+    for stale in (path, Path(f"{path}.lock")):
+        if stale.exists():
+            stale.unlink()
     store = DemoStore(path)
-    for i in range(3):
-        store.append(pick_and_place(seed + i))
-    s = _summary(path)
-    con.print(f"[bold]1. demonstrations[/]: {s['demos']} demos, {s['total_steps']} steps in "
-              f"{path}; channels {list(s['channels'])}")
-    for d in store:
-        ts = project(d)
-        start = {f: ts.position["right"][f][0].round(3).tolist() for f in ts.frames}
-        con.print(f"[bold]2. task spaces[/] of {d.name}: frames {ts.frames}; "
-                  f"start position per frame {start}")
-        con.print("   ground truth: " + ", ".join(
-            f"{g.label}@{g.frame} [{g.start},{g.end})" for g in d.truth))
-    con.print(f"files in {out}: {sorted(p.name for p in out.iterdir())}")
+    con.print(f"[bold]1. teach[/] {n_demos} demonstrations of {task}")
+    seed_i, taught = seed, 0
+    with tqdm(total=n_demos, unit="demo") as bar:
+        while taught < n_demos:
+            d, ok = teach(task, seed_i)
+            seed_i += 1
+            if ok:
+                store.append(d)
+                taught += 1
+                bar.update()
+    demos = list(store)
+    con.print(f"[bold]2. learn[/] from {len(demos)} demos ({path})")
+    found = {}
+
+    def report(entity, hmm):
+        found[entity] = hmm.n_states_
+        con.print(f"   {entity}: {hmm.n_states_} primitives (BIC over K = {min(hmm.bic_)}.."
+                  f"{max(hmm.bic_)})")
+
+    skill = learn_sequence_graph(demos, task=task, k_range=(1, 12), n_restarts=2,
+                                 random_state=seed, progress=report)
+    skill.save(out / "skill")
+    n_nodes = len(skill.structure["nodes"])
+    con.print(f"   sequence graph: {n_nodes} nodes -> {out / 'skill'}")
+    draw_sequence_graph(skill, out / "graph.png")
+    from lfdkit.segment.dnd_hmm import DNDHMM
+    from lfdkit.structure.learn import ENTITIES
+
+    segs = []
+    for entity in ENTITIES:
+        hmm = DNDHMM(entity=entity, n_states=max(1, found.get(entity, 1)), n_restarts=1,
+                     random_state=seed)
+        segs += hmm.fit_segment(demos).segments[0]
+    plot_segmentation(demos[0], segs, out / "segmentation.png",
+                      title=f"{demos[0].name}: DND-HMM primitives per entity")
+    con.print(f"[bold]3. replay[/] on {trials} new layouts")
+    with tqdm(total=trials, unit="trial") as bar:
+        summary = evaluate_skill(skill, trials, seed=10_000 + seed, workers=workers,
+                                 progress=lambda r: bar.update())
+    table = Table("task", "demos", "MPs pos/ori/hand", "nodes", "success", "95% CI",
+                  "failures")
+    lo, hi = summary["ci95"]
+    table.add_row(task, str(len(demos)),
+                  "/".join(str(found.get(e, 1)) for e in ENTITIES), str(n_nodes),
+                  f"{summary['successes']}/{summary['trials']}",
+                  f"{100 * lo:.0f}-{100 * hi:.0f}%",
+                  ", ".join(f"{k}: {v}" for k, v in summary["failures"].items()) or "-")
+    con.print(table)
+    files = ["demos.h5", "skill/", "graph.png", "segmentation.png", "summary.json"]
+    if video:
+        try:
+            from lfdkit.sim.render import RenderError, render_demo, write_frames
+
+            r = replay_once(skill, summary["seeds"][0], record=True)
+            import importlib.util
+
+            name = "replay.mp4" if importlib.util.find_spec("imageio_ffmpeg") else "replay.gif"
+            write_frames(render_demo(r.demo, width=320, height=240, every=5), out / name,
+                         fps=20)
+            files.append(name)
+        except (RenderError, ImportError) as err:
+            con.print(f"[yellow]no replay video: {err}[/]")
+    summary.update({"demos": len(demos), "primitives": found, "nodes": n_nodes,
+                    "seconds": round(time.perf_counter() - started, 1)})
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    con.print(f"wrote {', '.join(files)} in {out} ({summary['seconds']} s)")
 
 
 def register(app: typer.Typer) -> None:

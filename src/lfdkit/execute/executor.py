@@ -97,14 +97,15 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
             stuck_factor: float = 4.0, min_stuck_seconds: float = 3.0,
             undecided_probability: float = 0.4, undecided_seconds: float = 2.0,
             saturation_error: float = 0.25, saturation_seconds: float = 1.5,
-            record: bool = True) -> Rollout:
+            end_tolerance: float = 0.01, record: bool = True) -> Rollout:
     """Run ``skill`` in ``world`` (already reset) and return the :class:`Rollout`.
 
     Limits: ``max_seconds`` (default three times the longest demonstration); a node held longer
     than ``max(stuck_factor * its longest demonstrated visit, min_stuck_seconds)``; the best
     transition probability below ``undecided_probability`` for ``undecided_seconds``; the
     reference more than ``saturation_error`` m from the hand for ``saturation_seconds``. The
-    loop always ends: every limit is finite.
+    loop always ends: every limit is finite. :data:`END` is accepted only once the position
+    reference is within ``end_tolerance`` m of its goal (the last primitive has run its course).
     """
     if skill.kind != "sequence_graph":
         raise SkillError(f"execute runs sequence-graph skills; this one is {skill.kind!r}")
@@ -157,7 +158,13 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
         if nxt != node:
             count = count + 1 if nxt == pending else 1
             pending = nxt
-            if count >= confirm_steps:
+            converged = True
+            if nxt == END:
+                # the task ends only once its last primitive has run its course
+                pos_now = mps["position"][graph.nodes_[node]["position"]]
+                goal = pos_now.attractor.goal_world(_frame_pose(frames[pos_now.frame_name], obs))
+                converged = float(np.linalg.norm(goal - x_ref)) < end_tolerance
+            if count >= confirm_steps and converged:
                 if nxt == END:
                     success = bool(world.success())
                     reason = None if success else "ended without success"
