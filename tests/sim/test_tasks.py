@@ -154,3 +154,12 @@ def test_box_flip_wrist_feels_the_obstacle_during_the_push():
     assert np.median(w[:, 0]) > 2.5
     flip = [s for s in demo.truth if s.label == "flip box"]
     assert flip and flip[0].frame == "edge"
+
+
+def test_task_teacher_method_and_two_arm_scene():
+    from lfdkit.sim.robot import scene_spec
+
+    demo, ok = make_task("reach").teacher(7)
+    assert ok and demo.meta["seed"] == 7
+    model = scene_spec({"left": (0.0, 0.6, 0.0), "right": (0.0, -0.6, 0.0)}).compile()
+    assert model.nu == 18 and model.nsensor == 4       # 7 motors + 2 fingers, F and T, per arm

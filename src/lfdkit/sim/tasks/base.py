@@ -118,6 +118,12 @@ class Task:
         """Script one demonstration through ``teacher`` (see :mod:`lfdkit.sim.teacher`)."""
         raise NotImplementedError
 
+    def teacher(self, seed: int, record_hz: float = 100.0) -> tuple[Any, bool]:
+        """One scripted demonstration for ``seed``: ``(Demonstration, succeeded)``."""
+        from lfdkit.sim.teacher import teach
+
+        return teach(self, seed, record_hz)
+
     def extra_frames(self) -> dict[str, Frame]:
         """Frames beyond the world and the objects (cylindrical frames, offsets)."""
         return {}

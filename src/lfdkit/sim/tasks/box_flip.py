@@ -5,9 +5,11 @@ Layout: a low, thin obstacle (2 cm high) fixed on the table and a flat box (12 x
 some centimetres in front of it, position and yaw drawn per seed. The teacher grasps the box's
 back end (friction only), pushes it against the obstacle (force control along the push: the
 wrist feels the obstacle), then turns it about the obstacle's top edge along a minimum-jerk arc
-while pressing it into the edge (force control along the edge frame's x), and releases it
-standing. Success: the box rests, released, on another face (its up axis more than 60 degrees
-from the world's up). Frames: the world, ``box``, ``obstacle`` and ``edge``, a cylindrical frame
+(100 degrees) while pressing it towards the obstacle (force control along the edge frame's x),
+and releases it. The obstacle is too thin to stand on, so the box comes to rest on its front
+face behind the obstacle or, past its balance point, falls over it onto its top face. Success:
+the box rests, released, on another face (its up axis more than 60 degrees from the world's
+up). Frames: the world, ``box``, ``obstacle`` and ``edge``, a cylindrical frame
 on the obstacle's top edge (its axis along the edge).
 """
 
