@@ -38,25 +38,24 @@ def _parse_params(pairs: list[str]) -> dict[str, Any]:
 def build_segmenter(method: str, options: dict[str, Any], extra: dict[str, Any],
                     verbose: bool = False):
     """The segmenter ``method`` with the given CLI options mapped onto its parameters."""
-    from lfdkit.segment.base import _REGISTRY, _load_builtin, get_segmenter
-
-    if method not in _REGISTRY:
-        _load_builtin()
-    if method not in _REGISTRY:
-        raise LfdkitError(f"unknown segmentation method {method!r}; known: {sorted(_REGISTRY)}")
-    module, cls = _REGISTRY[method].split(":")
     import importlib
 
-    accepted = set(inspect.signature(getattr(importlib.import_module(module), cls)).parameters)
+    from lfdkit.segment.base import _REGISTRY, get_segmenter, segmenters
+
+    if method not in segmenters():
+        raise LfdkitError(f"unknown segmentation method {method!r}; known: {segmenters()}")
+    module, name = _REGISTRY[method].split(":")
+    cls = getattr(importlib.import_module(module), name)
+    accepted = set(inspect.signature(cls).parameters)
     params: dict[str, Any] = {}
     for opt, value in options.items():
         if value is None:
             continue
-        name = _OPTION_PARAMS[opt]
-        if name not in accepted:
-            raise LfdkitError(f"method {method!r} has no parameter {name!r} (--{opt}); it takes "
-                              f"{sorted(accepted)}")
-        params[name] = value
+        pname = _OPTION_PARAMS[opt]
+        if pname not in accepted:
+            raise LfdkitError(f"method {method!r} has no parameter {pname!r} (--{opt}); it "
+                              f"takes {sorted(accepted)}")
+        params[pname] = value
     for k, v in extra.items():
         if k not in accepted:
             raise LfdkitError(f"method {method!r} has no parameter {k!r}; it takes "
