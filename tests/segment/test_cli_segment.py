@@ -49,3 +49,21 @@ def test_evaluate_mocap6_json(capsys):
     assert rc == 0
     r = json.loads(capsys.readouterr().out)
     assert 0.0 <= r["hamming"] <= 1.0 and r["modes"] >= 1 and r["true_behaviours"] == 12
+
+
+def test_segment_assigns_frames_on_request(tmp_path, capsys):
+    from lfdkit.data.synthetic import pick_and_place
+
+    path = tmp_path / "pp.h5"
+    store = DemoStore(path)
+    for s in range(3):
+        store.append(pick_and_place(s))
+    out = tmp_path / "seg.json"
+    rc = main(["segment", str(path), "--method", "bparhmm", "--iters", "10", "--seed", "0",
+               "--frames", "-o", str(out), "--json"])
+    assert rc == 0
+    report = json.loads(capsys.readouterr().out)
+    assert 0.0 <= report["metrics"]["frame_accuracy"] <= 1.0
+    seg = Segmentation.load(out)
+    assert all(s.frame in ("world", "cube", "target", "none") for segs in seg.segments
+               for s in segs)

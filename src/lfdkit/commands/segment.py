@@ -3,7 +3,8 @@
 The options map onto the segmenter's constructor parameters where it has them
 (``--iters`` -> ``n_iter``, ``--chains`` -> ``n_chains``, ``--workers`` -> ``n_workers``,
 ``--seed`` -> ``random_state``; ``--param key=value`` for any other, the value read as JSON when
-it parses). When every demo has ground truth (annotations ``"truth"``), the metrics of
+it parses). ``--frames`` assigns every label a frame (:mod:`lfdkit.segment.frames`). When every
+demo has ground truth (annotations ``"truth"``), the metrics of
 :mod:`lfdkit.segment.metrics` are printed too.
 """
 
@@ -97,6 +98,8 @@ def segment(
     workers: int = typer.Option(None, "--workers", help="Worker processes (n_workers)."),
     seed: int = typer.Option(None, "--seed", help="Random seed (random_state)."),
     param: list[str] = typer.Option([], "--param", help="Further parameter key=value."),
+    frames: bool = typer.Option(False, "--frames", help="Assign each label a coordinate frame "
+                                "(tightest cluster of segment end points, Niekum et al. 2012)."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
     """Segment every demo of FILE with METHOD; write the segmentation; score it on ground truth."""
@@ -109,6 +112,10 @@ def segment(
     seg = build_segmenter(method, {"iters": iters, "chains": chains, "workers": workers,
                                    "seed": seed}, _parse_params(param), verbose=not as_json)
     result = seg.fit_segment(demos)
+    if frames:
+        from lfdkit.segment.frames import assign_frames
+
+        result = assign_frames(demos, result)
     result.save(output)
     scores = score(demos, result)
     info = {k: v for k, v in result.info.items() if k not in ("trace", "features")}
