@@ -1,0 +1,43 @@
+"""``lfdkit evaluate manschitz``: box flipping, box stacking and light bulb, as in the paper."""
+
+from __future__ import annotations
+
+import json
+
+import typer
+
+from lfdkit.commands.evaluate import evaluate_app
+
+
+@evaluate_app.command("manschitz")
+def manschitz(trials: int = typer.Option(20, "--trials", help="New layouts per task."),
+              tasks: str = typer.Option("box_flip,box_stack,light_bulb", "--tasks"),
+              workers: int = typer.Option(1, "--workers"),
+              seed: int = typer.Option(0, "--seed"),
+              as_json: bool = typer.Option(False, "--json")) -> None:
+    """Teach (5 / 3 / 9 demos), learn and replay each task; one table."""
+    from rich.console import Console
+    from rich.table import Table
+
+    from lfdkit.eval.manschitz import run_task
+
+    con = Console(stderr=True)
+    rows = [run_task(t.strip(), trials=trials, seed=seed, workers=workers,
+                     log=None if as_json else con.print) for t in tasks.split(",")]
+    if as_json:
+        typer.echo(json.dumps(rows))
+        return
+    table = Table("task", "demos", "MPs pos/ori/hand", "nodes", "label acc", "boundary F1",
+                  "frames right", "success", "95% CI")
+    for r in rows:
+        m = r["mps"]
+        table.add_row(r["task"], str(r["demos"]),
+                      f"{m.get('position')}/{m.get('orientation')}/{m.get('hand')}",
+                      str(r["nodes"]), f"{r['label_accuracy']:.2f}", f"{r['boundary_f1']:.2f}",
+                      f"{r['frame_accuracy']:.2f}", f"{r['successes']}/{r['trials']}",
+                      f"{100 * r['ci95'][0]:.0f}-{100 * r['ci95'][1]:.0f}%")
+    Console().print(table)
+
+
+def register(app: typer.Typer) -> None:
+    """The command is added to the ``evaluate`` group at import."""

@@ -1,0 +1,77 @@
+"""The experiments of Manschitz et al. 2020, Sec. 5: box flipping, box stacking, light bulb.
+
+Each task is taught as in the paper (5, 3 and 9 demonstrations), learned
+(:func:`lfdkit.structure.learn.learn_sequence_graph`) and replayed on new layouts. Reported per
+task: the primitives found per entity, the position segmentation against the teacher's ground
+truth (label accuracy after one-to-one matching, i.e. ``1 - Hamming``; boundary F1 within
+0.2 s; frame-assignment accuracy per sample), and the replay success rate with its 95% interval.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from lfdkit.eval.replay import evaluate_skill
+from lfdkit.segment import metrics
+from lfdkit.structure.learn import learn_sequence_graph, per_sample_labels
+
+__all__ = ["PAPER_DEMOS", "run_task"]
+
+PAPER_DEMOS = {"box_flip": 5, "box_stack": 3, "light_bulb": 9}
+
+
+def _teach(task: str, n: int, seed: int) -> list:
+    from lfdkit.sim import teach
+
+    demos, s = [], seed
+    while len(demos) < n:
+        d, ok = teach(task, s)
+        s += 1
+        if ok:
+            d.name = f"demo_{len(demos)}"
+            demos.append(d)
+    return demos
+
+
+def run_task(task: str, *, n_demos: int | None = None, trials: int = 20, seed: int = 0,
+             workers: int = 1, log: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Teach, learn and replay ``task``; the table row as a dict."""
+    n_demos = n_demos or PAPER_DEMOS.get(task, 5)
+    t0 = time.perf_counter()
+    demos = _teach(task, n_demos, seed)
+    info: dict[str, int] = {}
+
+    def progress(entity, hmm):
+        info[entity] = int(hmm.n_states_)
+        if log:
+            log(f"  {task}: {entity} K = {hmm.n_states_}")
+
+    skill = learn_sequence_graph(demos, task=task, k_range=(1, 15), n_restarts=2,
+                                 random_state=seed, progress=progress)
+    seg = skill.meta["segmentation"]["position"]
+    # position labels and frames per sample, against the teacher's ground truth
+    from lfdkit.segment.dnd_hmm import DNDHMM
+
+    hmm = DNDHMM(entity="position", n_states=info["position"], n_restarts=2,
+                 random_state=seed)
+    segs = hmm.fit_segment(demos).segments
+    true_l = [per_sample_labels(d.truth, len(d)) for d in demos]
+    pred_l = [per_sample_labels(s, len(d)) for s, d in zip(segs, demos, strict=True)]
+    true_f = [metrics.frames_from_segments(d.truth, len(d)) for d in demos]
+    pred_f = [metrics.frames_from_segments(s, len(d)) for s, d in zip(segs, demos, strict=True)]
+    dt = float(np.median(np.diff(demos[0].t)))
+    scores = metrics.summary(true_l, pred_l, tol=int(round(0.2 / dt)))
+    frame_acc = metrics.frame_accuracy(true_f, pred_f)
+    learned = time.perf_counter() - t0
+    replay = evaluate_skill(skill, trials, seed=10_000 + seed, workers=workers)
+    return {"task": task, "demos": n_demos, "mps": info, "nodes": len(skill.structure["nodes"]),
+            "label_accuracy": round(1.0 - scores["hamming"], 4),
+            "boundary_f1": round(scores["boundary_f1"], 4), "frame_accuracy": round(frame_acc, 4),
+            "frames": sorted({mp["frame"] for mp in seg["mps"]}),
+            "trials": replay["trials"], "successes": replay["successes"],
+            "success_rate": replay["success_rate"], "ci95": replay["ci95"],
+            "failures": replay["failures"], "learn_seconds": round(learned, 1)}
