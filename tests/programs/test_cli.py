@@ -42,3 +42,13 @@ def test_train_then_eval(tmp_path, capsys):
     assert all(0.0 <= r["accuracy"] <= 1.0 for r in report["addition"].values())
     assert main(["npi", "eval", str(out), "--lengths", "1,x"]) == 1
     assert "--lengths" in capsys.readouterr().err
+
+
+def test_evaluate_npi_without_models(tmp_path, capsys):
+    pytest.importorskip("torch")
+    out = tmp_path / "report"
+    assert main(["evaluate", "npi", "--models", str(tmp_path / "none"), "--no-train",
+                 "-o", str(out), "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["table_1"]["addition"] == {"single": None, "multi": None, "+max": None}
+    assert json.loads((out / "npi_report.json").read_text()) == result

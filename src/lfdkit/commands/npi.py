@@ -67,6 +67,8 @@ def train(task: str = typer.Argument(..., help="addition, sort, canon, multi or 
         base_model, _ = checkpoint.load(base)
     model, meta = train_with_progress(task, examples=examples, seed=seed, base=base_model,
                                       minutes=minutes, iterations=iterations)
+    if base is not None:
+        meta["base"] = base.name
     checkpoint.save(model, out, meta)
     tr = meta["train"]
     typer.echo(f"trained {task} in {tr['seconds']:.0f} s, {tr['iterations']} iterations -> {out}")

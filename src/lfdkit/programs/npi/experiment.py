@@ -90,7 +90,7 @@ def train_task(recipe: str, *, examples: int | None = None, seed: int = 0,
                      if j not in rows and j not in called_programs(replay)]
         freeze_except(model, rows, unlearned)
         log = fit(model, data, seed=seed, iterations=iterations, max_seconds=left(),
-                  replay=replay, lr=1e-2, callback=callback)
+                  replay=replay, lr=5e-2, callback=callback)
         tasks = [t for t in ("addition", "sort") if TASKS[t].domain in model.config.domains]
         tasks.append("max")
         model.requires_grad_(True)
