@@ -12,7 +12,7 @@ OFFSETS = {"a": np.array([0.0, 0.0, 0.05]), "b": np.array([0.05, 0.0, 0.0]),
            "c": np.array([0.0, -0.05, 0.02])}
 
 
-def three_object_demo(seed, hz=50.0):
+def three_object_demo(seed, hz=50.0, stop_short=True):
     """Reach a, then b, then c (each at a fixed offset in its object's frame), pausing between."""
     rng = np.random.default_rng(seed)
     objs = {k: np.r_[rng.uniform(-0.4, 0.4, 2), 0.0] for k in "abc"}
@@ -21,7 +21,7 @@ def three_object_demo(seed, hz=50.0):
     for k in "abc":
         goal = objs[k] + OFFSETS[k]
         n = int(hz * rng.uniform(0.8, 1.2))
-        frac = 0.85 if (seed + ord(k)) % 3 == 0 else 1.0  # some motions stop short
+        frac = 0.85 if stop_short and (seed + ord(k)) % 3 == 0 else 1.0  # some stop short
         move = minimum_jerk(pos[-1], pos[-1] + frac * (goal - pos[-1]), n)
         rest = np.tile(move[-1], (int(0.3 * hz), 1))
         pieces += [move, rest]

@@ -391,7 +391,7 @@ class DNDHMM(Segmenter):
         names = [d.name or f"demo_{i}" for i, d in enumerate(demos)]
         segs = [self._segments(seq, lab) for seq, lab in zip(self._seqs, self.labels_,
                                                                 strict=True)]
-        return Segmentation("dnd", names, segs, self.info())
+        return Segmentation(self.name, names, segs, self.info())
 
     def info(self) -> dict:
         return {"entity": self.entity, "arm": self.arm_, "frames": self.frames_,
