@@ -118,8 +118,11 @@ class OperationalSpaceController:
         mujoco.mj_fullM(self.model, data, self._M)
         M = self._M[np.ix_(self.dofs, self.dofs)]
         Minv_Jt = np.linalg.solve(M, J.T)
-        # Truncated pseudo-inverse: bounded near singular postures.
-        lam = np.linalg.pinv(J @ Minv_Jt, rcond=1e-4)
+        # Truncated pseudo-inverse (bounded near singular postures), from the eigen-
+        # decomposition of the symmetric positive semi-definite J M^-1 J^T.
+        w, V = np.linalg.eigh(J @ Minv_Jt)
+        inv = np.where(w > 1e-4 * w[-1], 1.0 / np.where(w > 0, w, 1.0), 0.0)
+        lam = (V * inv) @ V.T
         e = np.empty(6)
         e[:3] = pos - data.site_xpos[self.site]
         cur = np.empty(4)
@@ -157,7 +160,14 @@ class LinearLaw:
     qadr: np.ndarray
     dofs: np.ndarray
 
+    def __post_init__(self) -> None:
+        # Contiguous addresses (the usual case) index as slices, which is cheaper.
+        for name, idx in (("_q", self.qadr), ("_v", self.dofs)):
+            contiguous = np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx)))
+            object.__setattr__(self, name, slice(int(idx[0]), int(idx[0]) + len(idx))
+                               if contiguous else idx)
+
     def torque(self, data: mujoco.MjData) -> np.ndarray:
         """Joint torques ``(7,)`` for the current physics step."""
-        tau = self.c + self.K @ data.qpos[self.qadr] + self.D @ data.qvel[self.dofs]
+        tau = self.c + self.K @ data.qpos[self._q] + self.D @ data.qvel[self._v]
         return np.minimum(np.maximum(tau, _NEG_LIMITS), TORQUE_LIMITS)

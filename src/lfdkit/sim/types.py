@@ -59,12 +59,14 @@ class Command:
         return np.array([1.0 if m == "position" else 0.0 for m in c])
 
 
-def _vec(value: object, sizes: Iterable[int], what: str) -> np.ndarray:
+def _vec(value: object, sizes: tuple[int, ...], what: str) -> np.ndarray:
+    if isinstance(value, np.ndarray) and value.dtype == np.float64 and value.ndim == 1 \
+            and value.shape[0] in sizes and np.isfinite(value).all():
+        return value                                   # the common case, fast
     try:
         a = np.asarray(value, dtype=float).reshape(-1)
     except (TypeError, ValueError):
         raise CommandError(f"command {what} is not numeric: {value!r}") from None
-    sizes = tuple(sizes)
     if a.shape[0] not in sizes:
         raise CommandError(f"command {what} has {a.shape[0]} values, expected "
                            f"{' or '.join(map(str, sizes))}")

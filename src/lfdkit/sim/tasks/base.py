@@ -83,7 +83,8 @@ class Task:
     ----------
     control_hz : control (and observation) rate, Hz; the physics runs at ``1 / timestep``.
     timestep : physics step, s; ``1 / (control_hz * timestep)`` must be an integer.
-    wrench_cutoff : cut-off of the first-order low-pass filter on the wrist wrench, Hz.
+    wrench_cutoff : cut-off of the first-order low-pass filter on the wrist wrench, Hz (run at
+        the control rate on the reading in the sensor frame, then rotated into the world).
     """
 
     name: ClassVar[str] = ""
@@ -190,7 +191,7 @@ class Task:
                                    vel=np.zeros(6), rot=np.eye(3), sel=np.ones(6),
                                    force=np.zeros(6), grip=1.0, grip_force=20.0)
         self._wrench = {a: self._raw_wrench(a) for a in self.arms}
-        self._alpha = 1.0 - np.exp(-2.0 * np.pi * self.wrench_cutoff * self.timestep)
+        self._alpha = 1.0 - np.exp(-2.0 * np.pi * self.wrench_cutoff * self.dt)
         self._apply_gripper()
         for _ in range(round(0.3 / self.dt)):      # let objects settle on the table
             self._advance()
@@ -309,14 +310,13 @@ class Task:
             t = self._target[a]
             laws.append((c.act, c.plan(d, t["pos"], t["quat"], t["vel"], t["rot"], t["sel"],
                                        t["force"])))
-        alpha = self._alpha
         for _ in range(self.n_substeps):
             for act, law in laws:
                 d.ctrl[act] = law.torque(d)
             mujoco.mj_step(m, d)
-            for a, w in self._wrench.items():
-                w += alpha * (self._raw_wrench(a) - w)
             self.after_step()
+        for a, w in self._wrench.items():        # the low-pass filter runs at the control rate
+            w += self._alpha * (self._raw_wrench(a) - w)
 
     # ----------------------------------------------------------------- helpers
     def set_state(self, demo: Any, index: int) -> None:
