@@ -19,6 +19,11 @@ number of states is chosen by BIC over ``k_range``::
 
     BIC(K) = -2 log L + n_params(K) log(n_points)
 
+A frame that moved with the hand during a segment (the hand travelled more than 3 cm, or
+0.1 rad, in the world but less than a fifth of that in the frame: a grasped object) cannot hold
+that segment's attractor and is excluded from its mixture; otherwise a carried box would
+"explain" the carrying motion perfectly, the hand being at rest in its frame.
+
 MP extraction (Sec. 2.3): a state's frame is its largest mixture weight (the weight is the
 confidence), its target the mean of that DND (``end_mean``, ``end_quat``: where its segments
 ended in that frame, kept beside it), and each axis is force-controlled when the target
@@ -104,6 +109,7 @@ class _Obs:
     x: list[np.ndarray]
     v: list[np.ndarray]
     speed: np.ndarray  # (m, d) absolute velocity per axis in the first frame's units
+    attached: np.ndarray | None = None  # (F,) frames that moved with the hand in this segment
 
 
 @register_segmenter("dnd")
@@ -184,6 +190,12 @@ class DNDHMM(Segmenter):
         # below the ZVC's rest threshold a velocity is noise: the DND treats it as rest
         self.min_speed_ = zvc.thresholds_[self.entity]
         seqs = []
+        world = self.frames_.index("world") if "world" in self.frames_ else None
+        min_path = {"position": 0.03, "orientation": 0.1}.get(self.entity)
+
+        def path(x: np.ndarray) -> float:
+            return float(np.linalg.norm(np.diff(x[:, :3], axis=0), axis=1).sum())
+
         for di, demo in enumerate(demos):
             xs, vs = self._signals(demo, self.arm_, self.frames_)
             bounds = zvc.boundaries(demo, self.arm_).get(self.entity, [])
@@ -196,8 +208,16 @@ class DNDHMM(Segmenter):
                 first = a + int(moving[0]) if moving.size else a
                 idx = np.unique(np.linspace(first, b - 1, self.points_per_segment).round()
                                 .astype(int))
+                attached = None
+                if world is not None and min_path is not None and b - a > 1:
+                    # an attractor cannot sit in a frame that moves with the hand (a grasped
+                    # object): there the hand hardly moves while it moves in the world
+                    wl = path(xs[world][a:b])
+                    attached = np.array([j != world and wl > min_path
+                                         and path(xs[j][a:b]) < 0.2 * wl
+                                         for j in range(len(xs))])
                 seq.append(_Obs(di, a, b, [x[idx] for x in xs], [v[idx] for v in vs],
-                                np.abs(vs[0][a:b]).mean(axis=0)))
+                                np.abs(vs[0][a:b]).mean(axis=0), attached))
             seqs.append(seq)
         return seqs
 
@@ -214,6 +234,9 @@ class DNDHMM(Segmenter):
                 lp = dnds[s][j].logpdf(x[j], v[j])
                 per[:, s, j] = np.bincount(owner, weights=lp, minlength=n)
         per += log_pi[None]
+        for i, o in enumerate(obs):
+            if o.attached is not None and o.attached.any():
+                per[i, :, o.attached] = -1e9
         return logsumexp(per, axis=2), per
 
     def _fit_k(self, seqs: list[list[_Obs]], k: int, rng: np.random.Generator):
