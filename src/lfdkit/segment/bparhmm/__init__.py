@@ -3,9 +3,12 @@
 A shared library of vector-AR modes; each demonstration switches among the modes its binary
 feature vector allows, with sticky transitions. :class:`BPARHMM` preprocesses the demos (smooth,
 scale each dimension so that its first differences have unit variance, noise prior from the data),
-runs several MCMC chains (:mod:`.sampler`, :mod:`.splitmerge`), keeps the chain whose best sample
-scores highest (``log p(y | F, eta, theta) + log p(theta) + log p(F)``), and cuts each demo into
-maximal runs of one mode, labelled with the mode's id.
+runs several MCMC chains (:mod:`.sampler`, :mod:`.splitmerge`). Each chain keeps its best sample by
+``log p(y | F, eta, theta) + log p(theta) + log p(F)``; of those, the one with the highest
+collapsed posterior ``log p(y | z) + log p(z | F) + log p(F)`` (parameters integrated out,
+:func:`.splitmerge.collapsed_score`) is kept: on Mocap6 it ranked chains by Hamming distance far
+better than the point score or the log-likelihood. Each demo is cut into maximal runs of one mode,
+labelled with the mode's id.
 
 >>> import numpy as np
 >>> from lfdkit.segment.bparhmm.synthetic import switching_ar
@@ -99,7 +102,8 @@ class BPARHMM(Segmenter):
     features_ : ``(N, K)`` bool, the demos' feature vectors.
     labels_ : per training demo, the per-frame mode ``(T_i,)``.
     scale_ : ``(d,)`` the preprocessing scale.
-    loglik_, score_ : the kept sample's log-likelihood and score; ``chain_scores_`` per chain.
+    loglik_, score_ : the kept sample's log-likelihood and collapsed score; ``chain_scores_``
+        the collapsed score of each chain's sample, ``chain_point_scores_`` their point scores.
     chain_labels_ : per chain, its best sample's per-frame modes of each demo (diagnostics).
     seconds_per_iter_, cpu_seconds_per_iter_ : wall and CPU time per iteration (mean over
         chains; CPU time is the fair measure on a busy machine).
@@ -197,14 +201,16 @@ class BPARHMM(Segmenter):
             results = run_chains(data, cfg, seeds, int(self.n_workers))
         wall = time.perf_counter() - t0
         best_scores = [float(np.max(r.score)) if len(r.score) else -np.inf for r in results]
-        b = int(np.argmax(best_scores))
+        collapsed = [float(r.collapsed) for r in results]
+        b = int(np.argmax(collapsed))
         res = results[b]
-        self.chain_scores_ = best_scores
+        self.chain_scores_ = collapsed
+        self.chain_point_scores_ = best_scores
         r0 = int(self.order)
         self.chain_labels_ = [[np.concatenate([np.full(r0, z[0]), z]) for z in c.z]
                               for c in results]
         self.chain_ = b
-        self.score_ = best_scores[b]
+        self.score_ = collapsed[b]
         self.trace_ = {"loglik": res.loglik.tolist(), "n_modes": res.n_modes.tolist()}
         it = int(np.argmax(res.score)) if len(res.score) else -1
         self.loglik_ = float(res.loglik[it]) if len(res.loglik) else float("nan")
@@ -305,6 +311,7 @@ class BPARHMM(Segmenter):
                   if k != "verbose"}
         return {"params": params, "n_modes": int(self.n_modes_), "loglik": self.loglik_,
                 "score": self.score_, "chain": self.chain_, "chain_scores": self.chain_scores_,
+                "chain_point_scores": self.chain_point_scores_,
                 "seconds_per_iter": self.seconds_per_iter_,
                 "cpu_seconds_per_iter": self.cpu_seconds_per_iter_,
                 "wall_seconds": self.wall_seconds_,

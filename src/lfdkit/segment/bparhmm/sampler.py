@@ -47,6 +47,7 @@ from scipy.special import gammaln
 from lfdkit.segment.bparhmm import kernels
 from lfdkit.segment.bparhmm.mniw import MNIW, solve_triangular, stats
 from lfdkit.segment.bparhmm.splitmerge import (
+    collapsed_score,
     explicit_merge_split,
     log_ibp,
     split_merge_sweep,
@@ -104,6 +105,7 @@ class ChainResult:
     n_modes: np.ndarray
     seconds: float
     cpu_seconds: float
+    collapsed: float
     accept: dict[str, list[int]] = field(default_factory=dict)
 
 
@@ -440,6 +442,9 @@ def run_chain(data: Data, cfg: SamplerConfig, seed: int | np.random.SeedSequence
     if best is None:  # n_iter == 0
         best = {"A": ch.A, "C": ch.C, "F": ch.F, "eta": ch.eta, "z": ch.z,
                 "hyper": {"alpha": ch.alpha, "gamma": ch.gamma, "kappa": ch.kappa}}
+    h = best["hyper"]
+    coll = collapsed_score(data.D, data.prior, best["z"], best["F"], h["alpha"], h["gamma"],
+                           h["kappa"])
     return ChainResult(int(ss.entropy if isinstance(ss.entropy, int) else 0), best["A"],
                        best["C"], best["F"], best["eta"], best["z"], best["hyper"], ll, sc, nm,
-                       time.perf_counter() - t0, time.process_time() - c0, ch.acc)
+                       time.perf_counter() - t0, time.process_time() - c0, coll, ch.acc)

@@ -34,7 +34,7 @@ from scipy.special import gammaln
 
 from lfdkit.segment.bparhmm import kernels
 
-__all__ = ["explicit_merge_split", "log_ibp", "log_z_given_f", "split_merge",
+__all__ = ["collapsed_score", "explicit_merge_split", "log_ibp", "log_z_given_f", "split_merge",
            "split_merge_sweep"]
 
 
@@ -62,6 +62,20 @@ def log_z_given_f(z: np.ndarray, act: np.ndarray, gamma: float, kappa: float) ->
     out += float(np.sum(gammaln(conc.sum(axis=1)) - gammaln(conc.sum(axis=1) + cnt.sum(axis=1))))
     out += float(np.sum(gammaln(conc + cnt) - gammaln(conc)))
     return out
+
+
+def collapsed_score(D: list[np.ndarray], prior, z: list[np.ndarray], F: np.ndarray,
+                    alpha: float, gamma: float, kappa: float) -> float:
+    """``log p(y | z) + log p(z | F) + log p(F)`` (module docstring) of a sample: AR parameters
+    and transition weights integrated out. ``D[i] = [Y_i X_i]``; ``prior`` the MNIW prior."""
+    Dall = np.concatenate(D)
+    zz = np.concatenate(z)
+    out = 0.0
+    for k in np.unique(zz):
+        seg = Dall[zz == k]
+        out += prior.log_marginal(seg.T @ seg, len(seg))
+    out += sum(log_z_given_f(zi, np.flatnonzero(F[i]), gamma, kappa) for i, zi in enumerate(z))
+    return float(out + log_ibp(F[:, F.any(axis=0)], alpha))
 
 
 def _runs(z: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
