@@ -42,6 +42,13 @@ def test_train_then_eval(tmp_path, capsys):
     assert all(0.0 <= r["accuracy"] <= 1.0 for r in report["addition"].values())
     assert main(["npi", "eval", str(out), "--lengths", "1,x"]) == 1
     assert "--lengths" in capsys.readouterr().err
+    more = tmp_path / "more"
+    assert main(["npi", "train", "addition", "--examples", "1", "--iterations", "1",
+                 "--base", str(out), "-o", str(more)]) == 0
+    meta = json.loads((more / "npi.json").read_text())["meta"]
+    assert meta["train"]["iterations"] == 2 and meta["base"] == "add"
+    assert main(["npi", "train", "sort", "--base", str(out), "-o", str(more)]) == 1
+    assert "not 'sort'" in capsys.readouterr().err
 
 
 def test_evaluate_npi_without_models(tmp_path, capsys):

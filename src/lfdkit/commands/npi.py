@@ -50,7 +50,8 @@ def train(task: str = typer.Argument(..., help="addition, sort, canon, multi or 
           seed: int = typer.Option(0, "--seed"),
           out: Path = typer.Option(..., "-o", "--output", help="Model folder to write."),
           base: Path = typer.Option(None, "--base",
-                                    help="For max: the sort or multi model to extend."),
+                                    help="For max: the sort or multi model to extend; for "
+                                         "the others: a model to go on training."),
           minutes: float = typer.Option(14.0, "--minutes", help="Training time limit."),
           iterations: int = typer.Option(20000, "--iterations", help="Iteration limit.")) -> None:
     """Train an NPI from execution traces and save it (safetensors + JSON)."""
@@ -59,16 +60,23 @@ def train(task: str = typer.Argument(..., help="addition, sort, canon, multi or 
     if task == "canon":
         raise LfdkitError("npi task 'canon' (canonicalisation) is not implemented yet; "
                           "choose addition, sort, multi or max")
-    base_model = None
-    if task == "max":
-        if base is None:
-            raise LfdkitError("npi train max needs --base MODEL_DIR (a trained sort or multi "
-                              "model); its core stays frozen")
-        base_model, _ = checkpoint.load(base)
+    base_model = previous = None
+    if task == "max" and base is None:
+        raise LfdkitError("npi train max needs --base MODEL_DIR (a trained sort or multi "
+                          "model); its core stays frozen")
+    if base is not None:
+        base_model, previous = checkpoint.load(base)
+        if task != "max" and previous.get("recipe") != task:
+            raise LfdkitError(f"--base {base} was trained by recipe "
+                              f"{previous.get('recipe')!r}, not {task!r}")
     model, meta = train_with_progress(task, examples=examples, seed=seed, base=base_model,
                                       minutes=minutes, iterations=iterations)
     if base is not None:
         meta["base"] = base.name
+        if task != "max":  # the time and iterations of all sessions together
+            meta["train"]["sessions"] = [previous["train"]["seconds"], meta["train"]["seconds"]]
+            meta["train"]["seconds"] += previous["train"]["seconds"]
+            meta["train"]["iterations"] += previous["train"]["iterations"]
     checkpoint.save(model, out, meta)
     tr = meta["train"]
     typer.echo(f"trained {task} in {tr['seconds']:.0f} s, {tr['iterations']} iterations -> {out}")

@@ -48,7 +48,8 @@ def train_task(recipe: str, *, examples: int | None = None, seed: int = 0,
 
     ``examples`` is the number of problems per training length (default: the paper's, 32 for
     addition and 64 for sorting). For ``"max"``, ``base`` is a trained model with the array
-    domain (a sort or multi model); it is modified in place.
+    domain (a sort or multi model); for the others, ``base`` (optional) is a model to go on
+    training. It is modified in place.
     """
     import time
 
@@ -63,13 +64,13 @@ def train_task(recipe: str, *, examples: int | None = None, seed: int = 0,
     if recipe not in RECIPES:
         raise NPIError(f"unknown NPI task {recipe!r}; choose one of {', '.join(RECIPES)}")
     if recipe in SINGLE:
-        model = new_model([TASKS[recipe].domain], seed)
+        model = base if base is not None else new_model([TASKS[recipe].domain], seed)
         traces = task_traces(recipe, examples, seed)
         log = fit(model, CallSet.from_traces(traces, model.config.programs), seed=seed,
                   iterations=iterations, max_seconds=left(), callback=callback)
         tasks = [recipe]
     elif recipe == "multi":
-        model = new_model(["addition", "array"], seed)
+        model = base if base is not None else new_model(["addition", "array"], seed)
         traces = task_traces("addition", examples, seed) + task_traces("sort", examples, seed)
         log = fit(model, CallSet.from_traces(traces, model.config.programs), seed=seed,
                   iterations=iterations, max_seconds=left(), callback=callback)
