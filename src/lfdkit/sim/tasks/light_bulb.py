@@ -112,7 +112,8 @@ class LightBulb(Task):
         if not self.loose or self.grasping("bulb"):
             return False
         rel = self.frame_pose("bulb")[:3] - self.frame_pose("box")[:3]
-        return bool(np.all(np.abs(rel[:2]) < INNER) and rel[2] < 0.06)
+        # Inside the walls, lying or standing (its centre is 6 cm up when it stands).
+        return bool(np.all(np.abs(rel[:2]) < INNER) and rel[2] < 0.08)
 
     def demonstrate(self, teacher: Teacher) -> None:
         """Approach, grasp, then unscrew cycles (rotate while pulling up, release, rotate back,
