@@ -89,6 +89,39 @@ def score(demos: list, segmentation, tol: int = 5) -> dict[str, float] | None:
     return out
 
 
+def _per_entity(method: str, demos: list, options: dict, extra: dict, verbose: bool):
+    """Run ``method`` for each entity the demos have; one Segmentation with all segments."""
+    from rich.console import Console
+    from rich.table import Table
+
+    from lfdkit.segment.base import Segmentation
+
+    con = Console(stderr=True)
+    entities = ["position", "orientation"]
+    if any(k.startswith("gripper/") for k in demos[0].channels):
+        entities.append("hand")
+    per = [[] for _ in demos]
+    info: dict = {}
+    for entity in entities:
+        seg = build_segmenter(method, options, {**extra, "entity": entity}).fit_segment(demos)
+        for i, s in enumerate(seg.segments):
+            per[i] += s
+        info[entity] = seg.info
+        if verbose:
+            bic = seg.info.get("bic", {})
+            con.print(f"[bold]{entity}[/]: K = {seg.info.get('n_states')} (BIC "
+                      + ", ".join(f"{kk}: {v:.0f}" for kk, v in bic.items()) + ")")
+            table = Table("MP", "frame", "confidence", "control", "target")
+            for mp in seg.info.get("mps", []):
+                table.add_row(mp["label"], mp["frame"], f"{mp['confidence']:.2f}",
+                              " ".join(mp["control"]) if mp.get("control") else "-",
+                              " ".join(f"{x:.3g}" for x in mp["target"][:6]))
+            con.print(table)
+    names = [d.name or f"demo_{i}" for i, d in enumerate(demos)]
+    return Segmentation(method, names, [sorted(p, key=lambda s: (s.entity or "", s.start))
+                                        for p in per], {"entities": info})
+
+
 def segment(
     file: Path = typer.Argument(..., help="An lfdkit HDF5 demo file."),
     method: str = typer.Option(..., "--method", "-m", help="Segmenter (registry name)."),
@@ -100,18 +133,41 @@ def segment(
     param: list[str] = typer.Option([], "--param", help="Further parameter key=value."),
     frames: bool = typer.Option(False, "--frames", help="Assign each label a coordinate frame "
                                 "(tightest cluster of segment end points, Niekum et al. 2012)."),
+    k: str = typer.Option(None, "--k", help="Number of primitives: auto (BIC) or N "
+                          "(n_states / n_components)."),
+    annotate: bool = typer.Option(True, "--annotate/--no-annotate", help="Also store the "
+                                  "segments in FILE under the method's name (never over the "
+                                  "ground truth)."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
-    """Segment every demo of FILE with METHOD; write the segmentation; score it on ground truth."""
+    """Segment every demo of FILE with METHOD; write the segmentation; score it on ground truth.
+
+    The DND-HMM and the end-point HMM run once per entity (position, orientation, hand) unless
+    ``--param entity=...`` picks one; their segments are written together.
+    """
     from lfdkit.data.store import DemoStore
 
     store = DemoStore(file, create=False)
     demos = [store.read(n) for n in store.names()]
     if not demos:
         raise LfdkitError(f"{file}: no demonstrations")
-    seg = build_segmenter(method, {"iters": iters, "chains": chains, "workers": workers,
-                                   "seed": seed}, _parse_params(param), verbose=not as_json)
-    result = seg.fit_segment(demos)
+    extra = _parse_params(param)
+    if k is not None:
+        key = "n_components" if method == "tpgmm" else "n_states"
+        if k != "auto":
+            try:
+                int(k)
+            except ValueError:
+                raise LfdkitError(f"--k must be 'auto' or an integer, got {k!r}") from None
+        extra[key] = k if k == "auto" else int(k)
+    options = {"iters": iters, "chains": chains, "workers": workers, "seed": seed}
+    if method in ("dnd", "endpoint") and "entity" not in extra:
+        result = _per_entity(method, demos, options, extra, not as_json)
+    else:
+        seg = build_segmenter(method, options, extra, verbose=not as_json)
+        result = seg.fit_segment(demos)
+    if annotate:
+        result.write_to(store)
     if frames:
         from lfdkit.segment.frames import assign_frames
 
