@@ -81,7 +81,7 @@ def train_task(recipe: str, *, examples: int | None = None, seed: int = 0,
                            "(--base MODEL_DIR)")
         model = base
         rows = model.add_programs(["array/RJMP", "array/MAX"], seed=seed)
-        data = CallSet.from_traces(task_traces("max", examples, seed, tuple(range(2, 11))),
+        data = CallSet.from_traces(task_traces("max", examples, seed),
                                    model.config.programs)
         replay = CallSet.from_traces(task_traces("sort", 4, seed + 1), model.config.programs)
         # Only the new programs' calls are learned; old calls are replayed so that the new

@@ -153,7 +153,7 @@ class TrainLog:
 
 
 def program_errors(model: NPI, data: CallSet, rng: np.random.Generator,
-                   per_program: int = 64) -> dict[int, float]:
+                   per_program: int = 2048) -> dict[int, float]:
     """Teacher-forced step error rate of each program on up to ``per_program`` of its calls."""
     errs = {}
     with torch.no_grad():
@@ -171,8 +171,9 @@ def fit(model: NPI, data: CallSet, *, iterations: int = 20000, batch_size: int =
         callback: Callable[[int, dict[str, float]], None] | None = None) -> TrainLog:
     """Train ``model`` on ``data`` with the adaptive curriculum; returns a :class:`TrainLog`.
 
-    Stops after ``iterations``, after ``max_seconds``, or once every program's step error has
-    been 0 for ``patience`` checks in a row; then restores the parameters of the latest check
+    The learning rate drops to a third at the first check without errors. Stops after
+    ``iterations``, after ``max_seconds``, or once every program's step error has been 0 for
+    ``patience`` checks in a row; then restores the parameters of the latest check
     with the lowest summed error (the error rates bounce as Adam keeps moving). ``replay``
     (optional) adds calls of old programs to each batch (for new programs learned with a
     frozen core: the new keys must not capture old calls). ``callback(iteration,
@@ -188,6 +189,7 @@ def fit(model: NPI, data: CallSet, *, iterations: int = 20000, batch_size: int =
     start = time.perf_counter()
     clean = 0
     best = None
+    tuned = False
     for it in range(1, iterations + 1):
         chosen = rng.choice(len(progs), size=batch_size, p=weights)
         rows = np.array([rng.choice(data.by_program[progs[k]]) for k in chosen])
@@ -222,6 +224,10 @@ def fit(model: NPI, data: CallSet, *, iterations: int = 20000, batch_size: int =
             if best is None or score <= best[0]:
                 best = (score, {k: v.detach().clone() for k, v in model.state_dict().items()})
             clean = clean + 1 if all(v == 0.0 for v in errs.values()) else 0
+            if clean == 1 and not tuned:  # first clean check: smaller steps from now on
+                tuned = True
+                for group in opt.param_groups:
+                    group["lr"] = lr / 3
             if clean >= patience:
                 break
             if out_of_time:
