@@ -8,8 +8,12 @@
    mean (``goal_from="dnd"``, the paper's choice). On the simulated teacher, whose paths bend
    sideways by up to 12% of their length, the DND mean of a plain reach lay up to 10 cm from
    the goal while its segments converged onto it; the DND still chooses frames and control.
-3. Build the :class:`~lfdkit.structure.sequence_graph.SequenceGraph` from the three label
-   sequences and train its transition classifiers.
+3. Build the :class:`~lfdkit.structure.sequence_graph.SequenceGraph` from the label sequences
+   and train its transition classifiers. By default a node changes when the position or the
+   hand primitive changes, and each node runs the orientation primitive active longest during
+   its visits (``node_entities``): on the simulated teacher, orientation boundaries a few
+   samples off the position ones split every node in three (box_stack: 32 nodes instead of
+   12), each with too few samples to train its classifier.
 
 The hand is a parallel-jaw gripper: a hand target below ``close_below`` of the widest opening
 seen commands closing (the fingers stop on the object, under their force limit), otherwise
@@ -57,6 +61,7 @@ def learn_sequence_graph(demos: Sequence[Demonstration], *, task: str | None = N
                          = None, n_restarts: int = 3, classifier: str = "logistic",
                          attractor_alpha: float = 6.0, orientation_rate: float = 3.0,
                          close_below: float = 0.9, goal_from: str = "ends",
+                         node_entities: Sequence[str] | None = ("position", "hand"),
                          random_state: int = 0,
                          progress: Any = None) -> Skill:
     """Learn a :class:`~lfdkit.structure.skill.Skill` of kind "sequence_graph" (see module)."""
@@ -119,7 +124,8 @@ def learn_sequence_graph(demos: Sequence[Demonstration], *, task: str | None = N
                 opening = 0.0 if target[0] < close_below * max_open else 1.0
                 prims[entity][mp["label"]] = {"type": "hand", "frame": "world",
                                               "opening": opening}
-    graph = SequenceGraph(entities=ENTITIES, classifier=classifier, random_state=random_state)
+    graph = SequenceGraph(entities=ENTITIES, node_entities=node_entities,
+                          classifier=classifier, random_state=random_state)
     mp_frames = {e: {lab: d["frame"] for lab, d in m.items()} for e, m in prims.items()}
     graph.fit(demos, labels, frames, arm, mp_frames, goals)
     frame_objs = [demos[0].frame(f) for f in frames]

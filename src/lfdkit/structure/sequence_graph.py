@@ -124,7 +124,9 @@ class SequenceGraph:
 
     Parameters
     ----------
-    entities : the entities whose primitives make a node, in order.
+    entities : the entities whose primitives a node activates, in order.
+    node_entities : those whose primitive changes make a new node (default: all); each of the
+        others takes, per node, the primitive active longest during its visits.
     classifier : "logistic" (default, C = ``C``) or "knn" (``n_neighbors``).
     min_node_seconds : runs of a triple shorter than this are absorbed.
     switch_seconds : the end of each visit labelled with its successor.
@@ -139,10 +141,12 @@ class SequenceGraph:
     """
 
     def __init__(self, *, entities: Sequence[str] = ("position", "orientation", "hand"),
-                 classifier: str = "logistic", C: float = 1.0, n_neighbors: int = 5,
+                 node_entities: Sequence[str] | None = None, classifier: str = "logistic",
+                 C: float = 1.0, n_neighbors: int = 5,
                  min_node_seconds: float = 0.15, switch_seconds: float = 0.2,
                  random_state: int | None = 0) -> None:
         self.entities = entities
+        self.node_entities = node_entities
         self.classifier = classifier
         self.C = C
         self.n_neighbors = n_neighbors
@@ -153,7 +157,8 @@ class SequenceGraph:
     # ----------------------------------------------------------------- build
     def _runs(self, labels: dict[str, np.ndarray], t: np.ndarray) -> list[tuple[tuple, int, int]]:
         n = len(t)
-        triples = list(zip(*(labels[e] for e in self.entities), strict=True))
+        keys = [e for e in self.entities if e in self.node_entities_]
+        triples = list(zip(*(labels[e] for e in keys), strict=True))
         runs: list[list] = []
         for i, tr in enumerate(triples):
             if runs and runs[-1][0] == tr:
@@ -195,6 +200,8 @@ class SequenceGraph:
         self.arm_ = arm
         index: dict[tuple, int] = {}
         self.nodes_: list[dict[str, str]] = []
+        self.node_entities_ = tuple(self.node_entities or self.entities)
+        votes: list[dict[str, Counter]] = []
         self.visits_ = []
         feats = []
         for demo, lab in zip(demos, labels, strict=True):
@@ -203,13 +210,21 @@ class SequenceGraph:
                     raise LfdkitError(f"demo {demo.name}: {len(lab[e])} {e} labels for "
                                       f"{len(demo)} samples")
             runs = []
+            keys = [e for e in self.entities if e in self.node_entities_]
             for triple, a, b in self._runs(lab, demo.t):
                 if triple not in index:
                     index[triple] = len(self.nodes_)
-                    self.nodes_.append(dict(zip(self.entities, map(str, triple), strict=True)))
+                    self.nodes_.append(dict(zip(keys, map(str, triple), strict=True)))
+                    votes.append({e: Counter() for e in self.entities if e not in keys})
+                for e, c in votes[index[triple]].items():
+                    c.update(lab[e][a:b].tolist())
                 runs.append((index[triple], a, b))
             self.visits_.append(runs)
             feats.append(state_features(demo, self.frames_, arm))
+        # entities that do not define nodes take the primitive active longest in each node
+        for node, v in zip(self.nodes_, votes, strict=True):
+            for e, c in v.items():
+                node[e] = str(c.most_common(1)[0][0])
         allx = np.concatenate(feats)
         self.mean_ = allx.mean(axis=0)
         self.scale_ = np.where(allx.std(axis=0) > 1e-9, allx.std(axis=0), 1.0)
@@ -318,7 +333,9 @@ class SequenceGraph:
     # ------------------------------------------------------------ serialise
     def to_dict(self) -> dict[str, Any]:
         return {
-            "params": {"entities": list(self.entities), "classifier": self.classifier,
+            "params": {"entities": list(self.entities),
+                       "node_entities": None if self.node_entities is None
+                       else list(self.node_entities), "classifier": self.classifier,
                        "C": self.C, "n_neighbors": self.n_neighbors,
                        "min_node_seconds": self.min_node_seconds,
                        "switch_seconds": self.switch_seconds,
@@ -340,6 +357,7 @@ class SequenceGraph:
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> SequenceGraph:
         g = cls(**d["params"])
+        g.node_entities_ = tuple(g.node_entities or g.entities)
         g.frames_ = [str(f) for f in d["frames"]]
         g.arm_ = str(d["arm"])
         g.nodes_ = [{str(k): str(v) for k, v in n.items()} for n in d["nodes"]]
