@@ -134,9 +134,10 @@ class DirectionalNormal:
             raise ValueError(f"weights must be {len(xs)} finite non-negative numbers")
         return xs, vs, w
 
-    def fit(self, x, v, weights=None, *, init_mean=None) -> DirectionalNormal:
+    def fit(self, x, v, weights=None, *, init_mean=None, init_cov=None) -> DirectionalNormal:
         """Fit by EM to points ``x`` and velocities ``v``: ``(n, d)`` arrays, or lists of
-        per-segment arrays; ``weights (n,)`` optional (responsibilities in an HMM)."""
+        per-segment arrays; ``weights (n,)`` optional (responsibilities in an HMM);
+        ``init_mean``, ``init_cov`` warm-start EM (an HMM's previous M-step)."""
         xs, vs, w = self._stack(x, v, weights)
         wsum = w.sum()
         if wsum <= 0:
@@ -146,7 +147,8 @@ class DirectionalNormal:
         mu = np.average(xs, axis=0, weights=w) if init_mean is None else np.asarray(
             init_mean, float)
         diff = xs - mu
-        cov = (w[:, None] * diff).T @ diff / wsum + (self.reg_covar + 1e-4) * eye
+        cov = ((w[:, None] * diff).T @ diff / wsum + (self.reg_covar + 1e-4) * eye
+               if init_cov is None else np.asarray(init_cov, float))
         prev = -np.inf
         self.n_iter_ = 0
         for it in range(self.max_iter):

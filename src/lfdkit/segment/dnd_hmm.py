@@ -253,8 +253,12 @@ class DNDHMM(Segmenter):
         rho = np.full((n, k, f), 1.0 / f)
         start = np.full(k, 1.0 / k)
         trans = np.full((k, k), 1.0 / k)
-        prev = -np.inf
+        prev_ll = -np.inf
         ll = -np.inf
+        prev = None
+        X = [np.concatenate([o.x[j] for o in flat]) for j in range(f)]
+        V = [np.concatenate([o.v[j] for o in flat]) for j in range(f)]
+        owner = np.concatenate([np.full(len(o.x[0]), i) for i, o in enumerate(flat)])
         for _ in range(self.max_iter):
             # M-step
             dnds, log_pi = [], np.empty((k, f))
@@ -266,15 +270,18 @@ class DNDHMM(Segmenter):
                 for j in range(f):
                     # every frame's DND sees all of the state's segments (weights gamma_ik,
                     # not gamma_ik * rho_ikf): see the module docstring
-                    w = np.concatenate([np.full(len(o.x[j]), resp[i, s]) for i, o in
-                                        enumerate(flat)])
-                    xs = np.concatenate([o.x[j] for o in flat])
-                    vs = np.concatenate([o.v[j] for o in flat])
+                    w = resp[owner, s]
                     if w.sum() < 1e-6:
                         w = np.ones_like(w)
-                    row.append(DirectionalNormal(max_iter=15, tol=1e-4, reg_covar=1e-4,
-                                                 min_speed=self.min_speed_).fit(xs, vs, w))
+                    dnd = DirectionalNormal(max_iter=15 if prev is None else 3, tol=1e-4,
+                                            reg_covar=1e-4, min_speed=self.min_speed_)
+                    if prev is None:
+                        row.append(dnd.fit(X[j], V[j], w))
+                    else:  # warm start from the last M-step: a few EM steps suffice
+                        row.append(dnd.fit(X[j], V[j], w, init_mean=prev[s][j].mean_,
+                                           init_cov=prev[s][j].covariance_))
                 dnds.append(row)
+            prev = dnds
             log_start = np.log(start + 1e-12)
             log_trans = np.log(trans + 1e-12)
             # E-step
@@ -293,9 +300,9 @@ class DNDHMM(Segmenter):
             rho = np.exp(per - logsumexp(per, axis=2, keepdims=True))
             start = new_start / new_start.sum()
             trans = (xi + 1e-6) / (xi + 1e-6).sum(1, keepdims=True)
-            if ll - prev < self.tol * max(1.0, abs(ll)):
+            if ll - prev_ll < self.tol * max(1.0, abs(ll)):
                 break
-            prev = ll
+            prev_ll = ll
         return {"ll": ll, "dnds": dnds, "log_pi": log_pi, "start": start, "trans": trans}
 
     def _n_params(self, k: int) -> int:
