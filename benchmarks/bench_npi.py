@@ -68,12 +68,15 @@ def main(argv: list[str] | None = None) -> int:
             total = sum(r["n"] for r in results)
             line(f"{name}: accuracy at length {label} ({total} problems)", f"{100 * acc:.1f}%",
                  f">= {100 * target:.0f}%", acc >= target)
-        if name == "max" and "sort" in models:
-            before = NumpyCore(models["sort"][0])
+        base_dir = args.models / str(meta.get("base"))
+        if name == "max" and (base_dir / "npi.json").is_file():
+            from lfdkit.programs.npi import checkpoint
+
+            before = NumpyCore(checkpoint.load(base_dir)[0])  # the model MAX was added to
             after = [accuracy(core, "sort", k, args.n)["accuracy"] for k in (5, 20)]
             ref = [accuracy(before, "sort", k, args.n)["accuracy"] for k in (5, 20)]
             drop = 100 * (sum(ref) - sum(after)) / 2
-            line("sort after adding MAX: drop vs before", f"{drop:.1f} pt", "<= 1 pt",
+            line(f"sort after adding MAX: drop vs {base_dir.name}", f"{drop:.1f} pt", "<= 1 pt",
                  drop <= 1.0)
     if seconds:
         rate = steps / seconds
