@@ -16,23 +16,8 @@ import time
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-import numpy as np  # noqa: E402
-
-from lfdkit.segment import get_segmenter, metrics  # noqa: E402
-from lfdkit.structure.learn import per_sample_labels  # noqa: E402
-
-
-def teach_demos(task: str, n: int) -> list:
-    from lfdkit.sim import teach
-
-    demos, seed = [], 0
-    while len(demos) < n:
-        d, ok = teach(task, seed)
-        seed += 1
-        if ok:
-            d.name = f"demo_{len(demos)}"
-            demos.append(d)
-    return demos
+from lfdkit.eval.manschitz import position_scores, teach_demos  # noqa: E402
+from lfdkit.segment import get_segmenter  # noqa: E402
 
 
 def run(method: str, demos: list, entity: str, k_max: int) -> dict:
@@ -45,16 +30,7 @@ def run(method: str, demos: list, entity: str, k_max: int) -> dict:
            "bic": {k: round(v, 1) for k, v in seg.info["bic"].items()},
            "frames": sorted({mp["frame"] for mp in seg.info["mps"]})}
     if entity == "position":
-        true_l = [per_sample_labels(d.truth, len(d)) for d in demos]
-        pred_l = [per_sample_labels(s, len(d)) for s, d in zip(seg.segments, demos, strict=True)]
-        true_f = [metrics.frames_from_segments(d.truth, len(d)) for d in demos]
-        pred_f = [metrics.frames_from_segments(s, len(d))
-                  for s, d in zip(seg.segments, demos, strict=True)]
-        dt = float(np.median(np.diff(demos[0].t)))
-        sc = metrics.summary(true_l, pred_l, tol=int(round(0.2 / dt)))
-        out.update(label_accuracy=round(1 - sc["hamming"], 4),
-                   boundary_f1=round(sc["boundary_f1"], 4),
-                   frame_accuracy=round(metrics.frame_accuracy(true_f, pred_f), 4))
+        out.update(position_scores(demos, seg.segments))
     return out
 
 

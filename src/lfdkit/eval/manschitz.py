@@ -19,12 +19,13 @@ from lfdkit.eval.replay import evaluate_skill
 from lfdkit.segment import metrics
 from lfdkit.structure.learn import learn_sequence_graph, per_sample_labels
 
-__all__ = ["PAPER_DEMOS", "run_task"]
+__all__ = ["PAPER_DEMOS", "position_scores", "run_task", "teach_demos"]
 
 PAPER_DEMOS = {"box_flip": 5, "box_stack": 3, "light_bulb": 9}
 
 
-def _teach(task: str, n: int, seed: int) -> list:
+def teach_demos(task: str, n: int, seed: int = 0) -> list:
+    """``n`` successful teacher demonstrations of ``task`` from layout ``seed`` on."""
     from lfdkit.sim import teach
 
     demos, s = [], seed
@@ -37,12 +38,27 @@ def _teach(task: str, n: int, seed: int) -> list:
     return demos
 
 
+def position_scores(demos: list, segments: list) -> dict[str, float]:
+    """Per-sample labels and frames of ``segments`` (per demo) against the ground truth:
+    label accuracy (``1 - Hamming`` after matching), boundary F1 within 0.2 s, frame accuracy."""
+    true_l = [per_sample_labels(d.truth, len(d)) for d in demos]
+    pred_l = [per_sample_labels(s, len(d)) for s, d in zip(segments, demos, strict=True)]
+    true_f = [metrics.frames_from_segments(d.truth, len(d)) for d in demos]
+    pred_f = [metrics.frames_from_segments(s, len(d)) for s, d in zip(segments, demos,
+                                                                    strict=True)]
+    dt = float(np.median(np.diff(demos[0].t)))
+    sc = metrics.summary(true_l, pred_l, tol=int(round(0.2 / dt)))
+    return {"label_accuracy": round(1.0 - sc["hamming"], 4),
+            "boundary_f1": round(sc["boundary_f1"], 4),
+            "frame_accuracy": round(metrics.frame_accuracy(true_f, pred_f), 4)}
+
+
 def run_task(task: str, *, n_demos: int | None = None, trials: int = 20, seed: int = 0,
              workers: int = 1, log: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Teach, learn and replay ``task``; the table row as a dict."""
     n_demos = n_demos or PAPER_DEMOS.get(task, 5)
     t0 = time.perf_counter()
-    demos = _teach(task, n_demos, seed)
+    demos = teach_demos(task, n_demos, seed)
     info: dict[str, int] = {}
 
     def progress(entity, hmm):
@@ -53,24 +69,16 @@ def run_task(task: str, *, n_demos: int | None = None, trials: int = 20, seed: i
     skill = learn_sequence_graph(demos, task=task, k_range=(1, 15), n_restarts=2,
                                  random_state=seed, progress=progress)
     seg = skill.meta["segmentation"]["position"]
-    # position labels and frames per sample, against the teacher's ground truth
+    # the position segmentation with the chosen K, against the teacher's ground truth
     from lfdkit.segment.dnd_hmm import DNDHMM
 
     hmm = DNDHMM(entity="position", n_states=info["position"], n_restarts=2,
                  random_state=seed)
-    segs = hmm.fit_segment(demos).segments
-    true_l = [per_sample_labels(d.truth, len(d)) for d in demos]
-    pred_l = [per_sample_labels(s, len(d)) for s, d in zip(segs, demos, strict=True)]
-    true_f = [metrics.frames_from_segments(d.truth, len(d)) for d in demos]
-    pred_f = [metrics.frames_from_segments(s, len(d)) for s, d in zip(segs, demos, strict=True)]
-    dt = float(np.median(np.diff(demos[0].t)))
-    scores = metrics.summary(true_l, pred_l, tol=int(round(0.2 / dt)))
-    frame_acc = metrics.frame_accuracy(true_f, pred_f)
+    scores = position_scores(demos, hmm.fit_segment(demos).segments)
     learned = time.perf_counter() - t0
     replay = evaluate_skill(skill, trials, seed=10_000 + seed, workers=workers)
     return {"task": task, "demos": n_demos, "mps": info, "nodes": len(skill.structure["nodes"]),
-            "label_accuracy": round(1.0 - scores["hamming"], 4),
-            "boundary_f1": round(scores["boundary_f1"], 4), "frame_accuracy": round(frame_acc, 4),
+            **scores,
             "frames": sorted({mp["frame"] for mp in seg["mps"]}),
             "trials": replay["trials"], "successes": replay["successes"],
             "success_rate": replay["success_rate"], "ci95": replay["ci95"],
