@@ -4,7 +4,9 @@ against the teacher's ground truth; the end-point HMM baseline beside it on the 
 
 Target (issue 5): the whole DND decomposition (three entities) in < 30 s on this machine.
 
-    python benchmarks/bench_segment.py [--demos 9] [--task light_bulb] [--json]
+    python benchmarks/bench_segment.py [--demos 9] [--task light_bulb] [--jobs 2] [--json]
+
+K values are fitted in ``--jobs`` processes (identical results for any number).
 """
 
 from __future__ import annotations
@@ -20,10 +22,10 @@ from lfdkit.eval.manschitz import position_scores, teach_demos  # noqa: E402
 from lfdkit.segment import get_segmenter  # noqa: E402
 
 
-def run(method: str, demos: list, entity: str, k_max: int) -> dict:
+def run(method: str, demos: list, entity: str, k_max: int, jobs: int) -> dict:
     t0 = time.perf_counter()
     seg = get_segmenter(method, entity=entity, k_range=(1, k_max), n_restarts=2,
-                        random_state=0).fit_segment(demos)
+                        n_jobs=jobs, random_state=0).fit_segment(demos)
     seconds = time.perf_counter() - t0
     out = {"method": method, "entity": entity, "seconds": round(seconds, 2),
            "K": seg.info["n_states"],
@@ -39,13 +41,15 @@ def main() -> None:
     ap.add_argument("--task", default="light_bulb")
     ap.add_argument("--demos", type=int, default=9)
     ap.add_argument("--k-max", type=int, default=15)
+    ap.add_argument("--jobs", type=int, default=2, help="processes over K (this machine: 2)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     t0 = time.perf_counter()
     demos = teach_demos(args.task, args.demos)
     teach_s = time.perf_counter() - t0
-    rows = [run("dnd", demos, e, args.k_max) for e in ("position", "orientation", "hand")]
-    rows.append(run("endpoint", demos, "position", args.k_max))
+    rows = [run("dnd", demos, e, args.k_max, args.jobs)
+            for e in ("position", "orientation", "hand")]
+    rows.append(run("endpoint", demos, "position", args.k_max, args.jobs))
     total = sum(r["seconds"] for r in rows if r["method"] == "dnd")
     result = {"task": args.task, "demos": len(demos), "teach_seconds": round(teach_s, 1),
               "dnd_total_seconds": round(total, 2), "target_seconds": 30.0,

@@ -128,3 +128,12 @@ def test_segmentation_round_trips_and_is_written_beside_the_truth(tmp_path):
     back.write_to(store)
     d = store.read(2)
     assert d.annotations["dnd"] == seg.segments[2] and len(d.truth) == 3
+
+
+def test_k_values_in_parallel_give_the_serial_result():
+    demos = [three_object_demo(s) for s in range(4)]
+    one = get_segmenter("dnd", k_range=(1, 4), n_restarts=1, random_state=3).fit(demos)
+    two = get_segmenter("dnd", k_range=(1, 4), n_restarts=1, random_state=3,
+                        n_jobs=2).fit(demos)
+    assert one.bic_ == two.bic_ and one.n_states_ == two.n_states_
+    assert [mp["target"] for mp in one.mps_] == [mp["target"] for mp in two.mps_]

@@ -112,6 +112,14 @@ class _Obs:
     attached: np.ndarray | None = None  # (F,) frames that moved with the hand in this segment
 
 
+def _best_of_restarts(job: tuple) -> dict:
+    """The best of ``n_restarts`` Baum-Welch runs for one K (a module function: picklable)."""
+    model, k, seed = job
+    rng = np.random.default_rng(seed)
+    fits = [model._fit_k(model._seqs, k, rng) for _ in range(model.n_restarts)]
+    return max(fits, key=lambda r: r["ll"])
+
+
 @register_segmenter("dnd")
 class DNDHMM(Segmenter):
     """HMM over ZVC segments with DND-mixture emissions over frames (module docstring).
@@ -128,6 +136,7 @@ class DNDHMM(Segmenter):
     force_scale : force multiplier in the position signal (1/40: 4 N ~ 10 cm).
     force_threshold, velocity_threshold : MP extraction (N, m/s).
     zvc_params : keyword parameters of the :class:`~lfdkit.segment.zvc.ZVC` pre-segmentation.
+    n_jobs : processes that fit the values of K in parallel (same results for any number).
     random_state : seed of the initialisation.
     """
 
@@ -137,7 +146,7 @@ class DNDHMM(Segmenter):
                  n_restarts: int = 4, max_iter: int = 60, tol: float = 1e-4,
                  force_scale: float = 1 / 40, force_threshold: float = 2.5,
                  velocity_threshold: float = 1e-3, zvc_params: dict | None = None,
-                 random_state: int | None = 0) -> None:
+                 n_jobs: int = 1, random_state: int | None = 0) -> None:
         self.entity = entity
         self.arm = arm
         self.n_states = n_states
@@ -151,6 +160,7 @@ class DNDHMM(Segmenter):
         self.force_threshold = force_threshold
         self.velocity_threshold = velocity_threshold
         self.zvc_params = zvc_params
+        self.n_jobs = n_jobs
         self.random_state = random_state
 
     # ------------------------------------------------------------ observations
@@ -327,7 +337,6 @@ class DNDHMM(Segmenter):
                 self.orientation_ref_[f] = Rotation.from_quat(qs, scalar_first=True).mean()
         self._seqs = self._observations(demos)
         n_points = sum(len(o.x[0]) for s in self._seqs for o in s)
-        rng = np.random.default_rng(self.random_state)
         ends = np.concatenate([np.stack([o.x[j][-1] for s in self._seqs for o in s])
                                for j in range(len(self.frames_))], axis=1)
         n_distinct = len(np.unique(np.round(ends, 4), axis=0))
@@ -342,9 +351,19 @@ class DNDHMM(Segmenter):
             ks = [int(self.n_states)]
         self.bic_ = {}
         best = None
-        for k in ks:
-            fits = [self._fit_k(self._seqs, k, rng) for _ in range(self.n_restarts)]
-            fit = max(fits, key=lambda r: r["ll"])
+        # each K draws from its own child seed, so K values can run in any process
+        seeds = np.random.SeedSequence(self.random_state).spawn(len(ks))
+        jobs = [(self, k, seed) for k, seed in zip(ks, seeds, strict=True)]
+        if self.n_jobs > 1 and len(ks) > 1:
+            from concurrent.futures import ProcessPoolExecutor
+            from multiprocessing import get_context
+
+            with ProcessPoolExecutor(max_workers=self.n_jobs,
+                                     mp_context=get_context("spawn")) as pool:
+                results = list(pool.map(_best_of_restarts, jobs))
+        else:
+            results = [_best_of_restarts(job) for job in jobs]
+        for k, fit in zip(ks, results, strict=True):
             bic = -2 * fit["ll"] + self._n_params(k) * np.log(n_points)
             self.bic_[k] = float(bic)
             if best is None or bic < best[0]:
