@@ -132,8 +132,9 @@ def test_segmentation_round_trips_and_is_written_beside_the_truth(tmp_path):
 
 def test_k_values_in_parallel_give_the_serial_result():
     demos = [three_object_demo(s) for s in range(4)]
-    one = get_segmenter("dnd", k_range=(1, 4), n_restarts=1, random_state=3).fit(demos)
-    two = get_segmenter("dnd", k_range=(1, 4), n_restarts=1, random_state=3,
-                        n_jobs=2).fit(demos)
+    # 200 points per segment: enough work for the model to start processes
+    kw = {"k_range": (1, 4), "n_restarts": 1, "random_state": 3, "points_per_segment": 200}
+    one = get_segmenter("dnd", **kw).fit(demos)
+    two = get_segmenter("dnd", n_jobs=2, **kw).fit(demos)
     assert one.bic_ == two.bic_ and one.n_states_ == two.n_states_
     assert [mp["target"] for mp in one.mps_] == [mp["target"] for mp in two.mps_]

@@ -99,7 +99,7 @@ class DirectionalNormal:
     Parameters
     ----------
     max_iter, tol : EM stops after ``max_iter`` iterations or when the mean log-likelihood
-        improves by less than ``tol``.
+        improves by less than ``tol`` (None: always ``max_iter`` iterations).
     reg_covar : added to the covariance diagonal (units^2) at each M-step.
     min_speed : speeds below it count as "at rest" (mu_t = 0, sigma_t = 1).
 
@@ -162,8 +162,10 @@ class DirectionalNormal:
             r = y - mu
             cov = ((w[:, None] * r).T @ r + ((w * vt)[:, None] * u).T @ u) / wsum
             cov = 0.5 * (cov + cov.T) + self.reg_covar * eye
-            ll = float(np.sum(w * dnd_logpdf(xs, vs, mu, cov, self.min_speed)) / wsum)
             self.n_iter_ = it + 1
+            if self.tol is None:  # a fixed number of steps: no likelihood needed
+                continue
+            ll = float(np.sum(w * dnd_logpdf(xs, vs, mu, cov, self.min_speed)) / wsum)
             if ll - prev < self.tol:
                 break
             prev = ll

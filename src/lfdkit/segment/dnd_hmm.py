@@ -283,7 +283,8 @@ class DNDHMM(Segmenter):
                     w = resp[owner, s]
                     if w.sum() < 1e-6:
                         w = np.ones_like(w)
-                    dnd = DirectionalNormal(max_iter=15 if prev is None else 3, tol=1e-4,
+                    dnd = DirectionalNormal(max_iter=15 if prev is None else 3,
+                                            tol=1e-4 if prev is None else None,
                                             reg_covar=1e-4, min_speed=self.min_speed_)
                     if prev is None:
                         row.append(dnd.fit(X[j], V[j], w))
@@ -354,7 +355,9 @@ class DNDHMM(Segmenter):
         # each K draws from its own child seed, so K values can run in any process
         seeds = np.random.SeedSequence(self.random_state).spawn(len(ks))
         jobs = [(self, k, seed) for k, seed in zip(ks, seeds, strict=True)]
-        if self.n_jobs > 1 and len(ks) > 1:
+        # (starting processes costs about a second: not worth it for small problems)
+        work = n_points * max(ks) * len(self.frames_)
+        if self.n_jobs > 1 and len(ks) > 1 and work > 20_000:
             from concurrent.futures import ProcessPoolExecutor
             from multiprocessing import get_context
 
