@@ -71,15 +71,21 @@ class Frame:
     def cylindrical(self) -> bool:
         return self.kind == "cylindrical"
 
+    def pose_from(self, parent_pose: np.ndarray | None) -> np.ndarray:
+        """World pose(s) of the frame, ``(7,)`` or ``(T, 7)``, from its parent object's pose(s);
+        the world frame is the identity ``(7,)`` (``parent_pose`` ignored)."""
+        if self.kind == "world":
+            return tf.IDENTITY.copy()
+        parent = np.array(parent_pose, dtype=float)
+        if np.allclose(self.offset, tf.IDENTITY):
+            return parent
+        return tf.compose(parent, np.asarray(self.offset))
+
     def poses(self, demo: Demonstration) -> np.ndarray:
         """World pose of the frame at each sample of ``demo``: ``(T, 7)``."""
-        n = len(demo)
         if self.kind == "world":
-            return np.tile(tf.IDENTITY, (n, 1))
-        parent = demo.channels[f"objects/{self.parent}"]
-        if np.allclose(self.offset, tf.IDENTITY):
-            return np.array(parent, dtype=float)
-        return tf.compose(parent, np.asarray(self.offset))
+            return np.tile(tf.IDENTITY, (len(demo), 1))
+        return self.pose_from(demo.channels[f"objects/{self.parent}"])
 
     def to_dict(self) -> dict[str, Any]:
         return {"name": self.name, "kind": self.kind, "parent": self.parent,

@@ -86,10 +86,8 @@ class Rollout:
 
 
 def _frame_pose(frame, obs) -> np.ndarray:
-    if frame.kind == "world":
-        return tf.IDENTITY.copy()
-    parent = np.asarray(obs.objects[frame.parent], dtype=float)
-    return tf.compose(parent, np.asarray(frame.offset))
+    """The frame's world pose ``(7,)`` in observation ``obs``."""
+    return frame.pose_from(None if frame.kind == "world" else obs.objects[frame.parent])
 
 
 def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
