@@ -30,7 +30,7 @@ def demo(out: Path = typer.Option(Path("build/demo"), "-o", "--output",
     from lfdkit.data import DemoStore
     from lfdkit.eval.replay import evaluate_skill, replay_once
     from lfdkit.sim import teach
-    from lfdkit.structure.learn import learn_sequence_graph
+    from lfdkit.structure.learn import ENTITIES, learn_sequence_graph
     from lfdkit.viz.graph import draw_sequence_graph
     from lfdkit.viz.segments import plot_segmentation
 
@@ -55,9 +55,11 @@ def demo(out: Path = typer.Option(Path("build/demo"), "-o", "--output",
     demos = list(store)
     con.print(f"[bold]2. learn[/] from {len(demos)} demos ({path})")
     found = {}
+    segs: list = []  # the first demo's segments of every entity, for the plot
 
-    def report(entity, hmm):
+    def report(entity, hmm, segmentation):
         found[entity] = hmm.n_states_
+        segs.extend(segmentation.segments[0])
         con.print(f"   {entity}: {hmm.n_states_} primitives (BIC over K = {min(hmm.bic_)}.."
                   f"{max(hmm.bic_)})")
 
@@ -67,14 +69,6 @@ def demo(out: Path = typer.Option(Path("build/demo"), "-o", "--output",
     n_nodes = len(skill.structure["nodes"])
     con.print(f"   sequence graph: {n_nodes} nodes -> {out / 'skill'}")
     draw_sequence_graph(skill, out / "graph.png")
-    from lfdkit.segment.dnd_hmm import DNDHMM
-    from lfdkit.structure.learn import ENTITIES
-
-    segs = []
-    for entity in ENTITIES:
-        hmm = DNDHMM(entity=entity, n_states=max(1, found.get(entity, 1)), n_restarts=1,
-                     random_state=seed)
-        segs += hmm.fit_segment(demos).segments[0]
     plot_segmentation(demos[0], segs, out / "segmentation.png",
                       title=f"{demos[0].name}: DND-HMM primitives per entity")
     con.print(f"[bold]3. replay[/] on {trials} new layouts")

@@ -40,7 +40,7 @@ def learn(file: Path = typer.Argument(..., help="HDF5 demo file."),
         n_states = {"position": n}
     from lfdkit.structure.learn import learn_sequence_graph
 
-    def report(entity, hmm):
+    def report(entity, hmm, segmentation):
         con.print(f"  {entity}: K = {hmm.n_states_} (BIC over {sorted(hmm.bic_)})")
 
     with con.status(f"learning from {len(demos)} demos (DND-HMM per entity, BIC)..."):

@@ -17,7 +17,7 @@ import numpy as np
 
 from lfdkit.eval.replay import evaluate_skill
 from lfdkit.segment import metrics
-from lfdkit.structure.learn import learn_sequence_graph, per_sample_labels
+from lfdkit.structure.learn import learn_sequence_graph
 
 __all__ = ["PAPER_DEMOS", "position_scores", "run_task", "teach_demos"]
 
@@ -41,8 +41,9 @@ def teach_demos(task: str, n: int, seed: int = 0) -> list:
 def position_scores(demos: list, segments: list) -> dict[str, float]:
     """Per-sample labels and frames of ``segments`` (per demo) against the ground truth:
     label accuracy (``1 - Hamming`` after matching), boundary F1 within 0.2 s, frame accuracy."""
-    true_l = [per_sample_labels(d.truth, len(d)) for d in demos]
-    pred_l = [per_sample_labels(s, len(d)) for s, d in zip(segments, demos, strict=True)]
+    true_l = [metrics.labels_from_segments(d.truth, len(d)) for d in demos]
+    pred_l = [metrics.labels_from_segments(s, len(d)) for s, d in zip(segments, demos,
+                                                                    strict=True)]
     true_f = [metrics.frames_from_segments(d.truth, len(d)) for d in demos]
     pred_f = [metrics.frames_from_segments(s, len(d)) for s, d in zip(segments, demos,
                                                                     strict=True)]
@@ -60,21 +61,20 @@ def run_task(task: str, *, n_demos: int | None = None, trials: int = 20, seed: i
     t0 = time.perf_counter()
     demos = teach_demos(task, n_demos, seed)
     info: dict[str, int] = {}
+    position_segments: list = []
 
-    def progress(entity, hmm):
+    def progress(entity, hmm, segmentation):
         info[entity] = int(hmm.n_states_)
+        if entity == "position":
+            position_segments[:] = segmentation.segments
         if log:
             log(f"  {task}: {entity} K = {hmm.n_states_}")
 
     skill = learn_sequence_graph(demos, task=task, k_range=(1, 15), n_restarts=2,
                                  random_state=seed, progress=progress)
     seg = skill.meta["segmentation"]["position"]
-    # the position segmentation with the chosen K, against the teacher's ground truth
-    from lfdkit.segment.dnd_hmm import DNDHMM
-
-    hmm = DNDHMM(entity="position", n_states=info["position"], n_restarts=2,
-                 random_state=seed)
-    scores = position_scores(demos, hmm.fit_segment(demos).segments)
+    # the position segmentation the skill was learned from, against the ground truth
+    scores = position_scores(demos, position_segments)
     learned = time.perf_counter() - t0
     replay = evaluate_skill(skill, trials, seed=10_000 + seed, workers=workers)
     return {"task": task, "demos": n_demos, "mps": info, "nodes": len(skill.structure["nodes"]),

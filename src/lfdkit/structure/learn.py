@@ -33,26 +33,13 @@ from lfdkit.errors import LfdkitError
 from lfdkit.primitives._common import SCHEMA_VERSION
 from lfdkit.primitives.attractor import AttractorMP
 from lfdkit.segment.dnd_hmm import DNDHMM
+from lfdkit.segment.metrics import labels_from_segments
 from lfdkit.structure.sequence_graph import SequenceGraph
 from lfdkit.structure.skill import Skill
 
-__all__ = ["ENTITIES", "learn_sequence_graph", "per_sample_labels"]
+__all__ = ["ENTITIES", "learn_sequence_graph"]
 
 ENTITIES = ("position", "orientation", "hand")
-
-
-def per_sample_labels(segments, n: int) -> np.ndarray:
-    """Labels ``(n,)`` (strings) of samples covered by ``segments``; gaps take the previous."""
-    out = np.empty(n, dtype=object)
-    out[:] = None
-    for s in segments:
-        out[s.start:s.end] = str(s.label)
-    last = next((x for x in out if x is not None), "none")
-    for i in range(n):
-        if out[i] is None:
-            out[i] = last
-        last = out[i]
-    return out.astype(str)
 
 
 def learn_sequence_graph(demos: Sequence[Demonstration], *, task: str | None = None,
@@ -64,7 +51,10 @@ def learn_sequence_graph(demos: Sequence[Demonstration], *, task: str | None = N
                          node_entities: Sequence[str] | None = ("position", "hand"),
                          random_state: int = 0,
                          progress: Any = None) -> Skill:
-    """Learn a :class:`~lfdkit.structure.skill.Skill` of kind "sequence_graph" (see module)."""
+    """Learn a :class:`~lfdkit.structure.skill.Skill` of kind "sequence_graph" (see module).
+
+    ``progress(entity, hmm, segmentation)`` is called after each entity is segmented.
+    """
     demos = list(demos)
     if not demos:
         raise LfdkitError("learn: no demonstrations")
@@ -90,10 +80,11 @@ def learn_sequence_graph(demos: Sequence[Demonstration], *, task: str | None = N
                      random_state=random_state)
         seg = hmm.fit_segment(demos)
         if progress is not None:
-            progress(entity, hmm)
+            progress(entity, hmm, seg)
         info[entity] = hmm.info()
         for lab, d, segs in zip(labels, demos, seg.segments, strict=True):
-            lab[entity] = per_sample_labels(segs, len(d))
+            # the HMM's segments cover every sample
+            lab[entity] = labels_from_segments(segs, len(d)).astype(str)
         prims[entity] = {}
         for mp in hmm.mps_:
             target = np.asarray(mp["target"], dtype=float)
