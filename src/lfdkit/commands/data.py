@@ -14,15 +14,17 @@ from lfdkit.data.store import DemoStore
 def _summary(path: Path) -> dict:
     store = DemoStore(path, create=False)
     demos = []
+    first = None
     for name in store.names():
         d = store.read(name, validate=False)
+        if first is None:
+            first = d
         demos.append({
             "name": name, "task": d.task, "source": d.source, "seed": d.meta.get("seed"),
             "steps": len(d), "duration_s": round(d.duration, 4),
             "annotations": {k: len(v) for k, v in d.annotations.items()},
             "events": len(d.events),
         })
-    first = store.read(0, validate=False) if demos else None
     return {
         "file": str(path),
         "demos": len(demos),

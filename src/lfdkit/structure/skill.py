@@ -40,10 +40,11 @@ def _split_arrays(obj: Any, path: str, arrays: dict[str, np.ndarray]) -> Any:
     if isinstance(obj, np.ndarray):
         arrays[path] = obj
         return {"$array": path}
+    prefix = f"{path}/" if path else ""
     if isinstance(obj, dict):
-        return {str(k): _split_arrays(v, f"{path}/{k}", arrays) for k, v in obj.items()}
+        return {str(k): _split_arrays(v, f"{prefix}{k}", arrays) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
-        return [_split_arrays(v, f"{path}/{i}", arrays) for i, v in enumerate(obj)]
+        return [_split_arrays(v, f"{prefix}{i}", arrays) for i, v in enumerate(obj)]
     if isinstance(obj, np.generic):
         return obj.item()
     return obj
@@ -107,9 +108,8 @@ class Skill:
         doc = _split_arrays(self.to_dict(), "", arrays)
         tmp = path / f"arrays.npz.tmp{os.getpid()}"
         with open(tmp, "wb") as fh:
-            np.savez(fh, **{k.lstrip("/"): v for k, v in arrays.items()})
+            np.savez(fh, **arrays)
         os.replace(tmp, path / "arrays.npz")
-        doc = json.loads(json.dumps(doc).replace('"$array": "/', '"$array": "'))
         tmpj = path / f"skill.json.tmp{os.getpid()}"
         tmpj.write_text(json.dumps(doc, indent=1))
         os.replace(tmpj, path / "skill.json")
