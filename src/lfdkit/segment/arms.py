@@ -1,0 +1,244 @@
+"""Segmentation per arm with breaks at arm switches (Niekum et al. 2013, Sec. IV-A, V-A).
+
+A bimanual demonstration records which arm is active as ``arm_switch`` events (the event's
+``arm`` is the arm that becomes active). The demo is cut at every switch into *chunks*; each
+chunk belongs to its active arm. The chunks of one arm are segmented together by one inner
+segmenter (BP-AR-HMM by default) on that arm's own channels (``ee_pose/<arm>``,
+``gripper/<arm>``), so each arm has its own library of motion categories, and no segment spans
+an arm switch. A segment's label is ``"<arm>:<mode>"``. Each arm's labels then get a coordinate
+frame by :func:`lfdkit.segment.frames.assign_frames` (the frame in which the segments' end
+points cluster; ``"none"`` when none is tight).
+
+The arm active before the first switch is the arm of a switch at the demo's first instant if
+there is one, else ``meta["initial_arm"]``, else (two arms) the arm the first switch is *not*
+to, else the demo's only arm.
+
+>>> from lfdkit.segment.arms import active_chunks
+>>> from lfdkit.data.synthetic import pick_and_place
+>>> d = pick_and_place(0)
+>>> [(a, s, e == len(d)) for a, s, e in active_chunks(d)]
+[('right', 0, True)]
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from lfdkit.data.demonstration import Demonstration
+from lfdkit.data.segment import Segment
+from lfdkit.errors import LfdkitError
+from lfdkit.segment.base import Segmentation, Segmenter, get_segmenter, register_segmenter
+from lfdkit.segment.frames import assign_frames
+
+__all__ = ["PerArmSegmenter", "active_chunks", "downsample"]
+
+ARM_SWITCH = "arm_switch"
+
+
+def active_chunks(demo: Demonstration) -> list[tuple[str, int, int]]:
+    """``(arm, start, end)`` sample ranges of ``demo`` between arm switches, in order.
+
+    Empty chunks (two switches within one sample) are dropped; consecutive chunks of the same arm
+    stay separate (a switch is a forced segment break).
+    """
+    arms = demo.arms
+    if not arms:
+        raise LfdkitError(f"demo {demo.name!r}: no ee_pose/<arm> channel")
+    switches = sorted((e for e in demo.events if e.kind == ARM_SWITCH), key=lambda e: e.time)
+    for i, e in enumerate(switches):
+        if e.arm not in arms:
+            raise LfdkitError(f"demo {demo.name!r}: event {i} ({ARM_SWITCH} at t={e.time:g}) "
+                              f"names arm {e.arm!r}; the demo has {arms}")
+    dt = float(np.median(np.diff(demo.t))) if len(demo) > 1 else 0.0
+    if switches and switches[0].time <= demo.t[0] + 0.5 * dt:
+        current = switches[0].arm
+    elif demo.meta.get("initial_arm") in arms:
+        current = demo.meta["initial_arm"]
+    elif switches and len(arms) == 2:
+        current = next(a for a in arms if a != switches[0].arm)
+    else:
+        current = arms[0]
+    cuts: list[tuple[int, str]] = []
+    for e in switches:
+        i = int(np.searchsorted(demo.t, e.time - 0.5 * dt))
+        cuts.append((min(max(i, 0), len(demo)), str(e.arm)))
+    out: list[tuple[str, int, int]] = []
+    start = 0
+    for i, arm in cuts:
+        if i > start:
+            out.append((current, start, i))
+            start = i
+        current = arm
+    if len(demo) > start:
+        out.append((current, start, len(demo)))
+    return out
+
+
+def downsample(demo: Demonstration, every: int) -> Demonstration:
+    """Every ``every``-th sample of ``demo`` (channels and times only; for segmenting)."""
+    if every <= 1:
+        return demo
+    return Demonstration(t=demo.t[::every].copy(),
+                         channels={k: v[::every].copy() for k, v in demo.channels.items()},
+                         events=[], annotations={}, frames=dict(demo.frames),
+                         meta=dict(demo.meta), name=demo.name)
+
+
+def _merge_short(segs: list[Segment], min_len: int) -> list[Segment]:
+    """Absorb segments shorter than ``min_len`` samples into their predecessor (the first one
+    into its successor); segments of one label that become adjacent are joined."""
+    out: list[Segment] = []
+    for s in segs:
+        if out and (s.length < min_len or s.label == out[-1].label):
+            p = out[-1]
+            out[-1] = Segment(**{**p.__dict__, "end": s.end})
+        else:
+            out.append(s)
+    if len(out) > 1 and out[0].length < min_len:
+        first, second = out[0], out[1]
+        out[:2] = [Segment(**{**second.__dict__, "start": first.start})]
+    return out
+
+
+@register_segmenter("per-arm")
+class PerArmSegmenter(Segmenter):
+    """One inner segmenter per arm on the chunks between arm switches (module docstring).
+
+    Parameters
+    ----------
+    method : name of the inner segmenter (:func:`lfdkit.segment.base.get_segmenter`).
+    params : its parameters (``channels`` is set per arm unless given; ``random_state`` is
+        set from ``random_state`` unless given).
+    every : segment every ``every``-th sample (the result is mapped back to full rate).
+    min_seconds : shortest segment kept; shorter ones join their neighbour.
+    frames : candidate frames for frame assignment (default: every frame all demos have).
+    frame_threshold : spread (m) above which a label's frame is ``"none"``.
+    random_state : seed (one child seed per arm).
+
+    Attributes
+    ----------
+    segmenters_ : arm -> the fitted inner segmenter.  arms_ : the arms seen active.
+    segmentation_ : the training demos' :class:`Segmentation` (labels ``"<arm>:<mode>"``, frames
+        assigned).
+    """
+
+    name = "per-arm"
+
+    def __init__(self, *, method: str = "bparhmm", params: dict[str, Any] | None = None,
+                 every: int = 5, min_seconds: float = 0.3,
+                 frames: Sequence[str] | None = None, frame_threshold: float = 0.05,
+                 random_state: int | None = None) -> None:
+        self.method = method
+        self.params = params
+        self.every = every
+        self.min_seconds = min_seconds
+        self.frames = frames
+        self.frame_threshold = frame_threshold
+        self.random_state = random_state
+
+    def _inner(self, arm: str, seed: np.random.SeedSequence) -> Segmenter:
+        p = dict(self.params or {})
+        p.setdefault("channels", [f"ee_pose/{arm}", f"gripper/{arm}"])
+        if "random_state" not in p:
+            p["random_state"] = int(seed.generate_state(1)[0])
+        return get_segmenter(self.method, **p)
+
+    def _chunk_segments(self, chunks: list[tuple[Demonstration, int, int, str]],
+                        labels: list[list[Segment]], n: int) -> list[Segment]:
+        dt_min = 1
+        out: list[Segment] = []
+        for (demo, start, end, arm), segs in zip(chunks, labels, strict=True):
+            if demo.t.size > 1:
+                dt_min = max(1, round(self.min_seconds / float(np.median(np.diff(demo.t)))))
+            mapped = []
+            for s in segs:
+                a = start + s.start * self.every
+                b = start + (end - start if s.end * self.every >= end - start
+                             else s.end * self.every)
+                if b > a:
+                    mapped.append(Segment(a, b, f"{arm}:{s.label}", arm=arm))
+            if mapped:
+                mapped[0] = Segment(**{**mapped[0].__dict__, "start": start})
+                mapped[-1] = Segment(**{**mapped[-1].__dict__, "end": end})
+            out.extend(_merge_short(mapped, dt_min))
+        if out and out[-1].end != n:
+            raise LfdkitError("internal: per-arm segments do not cover the demo")
+        return out
+
+    def fit(self, demos: Sequence[Demonstration]) -> PerArmSegmenter:
+        demos = list(demos)
+        if not demos:
+            raise LfdkitError("per-arm segmentation needs at least one demo")
+        per_arm: dict[str, list[tuple[int, int, int]]] = {}
+        plan = []
+        for i, d in enumerate(demos):
+            chunks = active_chunks(d)
+            plan.append(chunks)
+            for arm, s, e in chunks:
+                per_arm.setdefault(arm, []).append((i, s, e))
+        self.arms_ = sorted(per_arm)
+        seeds = np.random.SeedSequence(self.random_state).spawn(len(self.arms_))
+        self.segmenters_: dict[str, Segmenter] = {}
+        chunk_labels: dict[tuple[int, int], list[Segment]] = {}
+        for arm, seed in zip(self.arms_, seeds, strict=True):
+            parts = [downsample(demos[i].slice(s, e), self.every) for i, s, e in per_arm[arm]]
+            inner = self._inner(arm, seed)
+            seg = inner.fit_segment(parts)
+            self.segmenters_[arm] = inner
+            for (i, s, _), segs in zip(per_arm[arm], seg.segments, strict=True):
+                chunk_labels[(i, s)] = list(segs)
+        segments = []
+        for i, (d, chunks) in enumerate(zip(demos, plan, strict=True)):
+            ch = [(d, s, e, arm) for arm, s, e in chunks]
+            segments.append(self._chunk_segments(ch, [chunk_labels[(i, s)] for _, s, _ in
+                                                      chunks], len(d)))
+        seg = Segmentation(self.name, [d.name or f"demo_{i}" for i, d in enumerate(demos)],
+                           segments,
+                           {"arms": self.arms_, "method": self.method})
+        self.segmentation_ = self._assign(demos, seg)
+        return self
+
+    def _assign(self, demos: list[Demonstration], seg: Segmentation) -> Segmentation:
+        """Frames per arm: each arm's labels from that arm's end points."""
+        frames: dict[str, str] = {}
+        final = [list(s) for s in seg.segments]
+        for arm in sorted({s.arm for segs in seg.segments for s in segs}):
+            idx = [[j for j, s in enumerate(segs) if s.arm == arm] for segs in seg.segments]
+            keep = [(i, d) for i, d in enumerate(demos) if idx[i]]
+            sub = Segmentation(seg.method, [seg.demos[i] for i, _ in keep],
+                               [[seg.segments[i][j] for j in idx[i]] for i, _ in keep])
+            out = assign_frames([d for _, d in keep], sub, arm=arm, frames=self.frames,
+                                threshold=self.frame_threshold)
+            frames.update(out.info["frames"])
+            for (i, _), segs in zip(keep, out.segments, strict=True):
+                for j, s in zip(idx[i], segs, strict=True):
+                    final[i][j] = s
+        info = dict(seg.info)
+        info["frames"] = frames
+        return Segmentation(seg.method, list(seg.demos), final, info)
+
+    def segment(self, demo: Demonstration) -> list[Segment]:
+        """Segments of a demo: the training result if it was one, else the inner segmenters'
+        labels of its chunks (frames from the training labels)."""
+        seg = getattr(self, "segmentation_", None)
+        if seg is None:
+            raise LfdkitError("per-arm segmenter: call fit first")
+        if demo.name in seg.demos and len(seg[demo.name]) and seg[demo.name][-1].end == len(demo):
+            return list(seg[demo.name])
+        chunks = active_chunks(demo)
+        labels = []
+        for arm, s, e in chunks:
+            if arm not in self.segmenters_:
+                raise LfdkitError(f"demo {demo.name!r}: arm {arm!r} was never active in "
+                                  "training")
+            labels.append(self.segmenters_[arm].segment(downsample(demo.slice(s, e),
+                                                                   self.every)))
+        segs = self._chunk_segments([(demo, s, e, a) for a, s, e in chunks], labels, len(demo))
+        fr = seg.info.get("frames", {})
+        return [Segment(**{**x.__dict__, "frame": fr.get(str(x.label), "none")}) for x in segs]
+
+    def fit_segment(self, demos: Sequence[Demonstration]) -> Segmentation:
+        return self.fit(demos).segmentation_

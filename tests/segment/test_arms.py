@@ -1,0 +1,119 @@
+"""Per-arm segmentation: chunks at arm switches, one library per arm, frames per arm."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lfdkit.data.demonstration import Demonstration
+from lfdkit.data.segment import Event, Segment
+from lfdkit.data.synthetic import minimum_jerk
+from lfdkit.errors import LfdkitError
+from lfdkit.segment.arms import PerArmSegmenter, active_chunks
+from lfdkit.segment.base import Segmenter, register_segmenter
+
+DOWN = np.array([0.0, 1.0, 0.0, 0.0])
+
+
+@register_segmenter("test-gripper-cuts")
+class GripperCuts(Segmenter):
+    """Cuts where the gripper channel changes; label = gripper state (an independent oracle)."""
+
+    def __init__(self, *, channels=None, random_state=None) -> None:
+        self.channels = channels
+        self.random_state = random_state
+
+    def fit(self, demos):
+        self.seen_ = [len(d) for d in demos]
+        return self
+
+    def segment(self, demo):
+        g = demo.channels[self.channels[1]][:, 0] > 0.5
+        cut = np.flatnonzero(g[1:] != g[:-1]) + 1
+        b = np.concatenate([[0], cut, [len(g)]])
+        return [Segment(int(b[i]), int(b[i + 1]), int(g[b[i]])) for i in range(len(b) - 1)]
+
+
+def two_arm_demo(seed: int) -> Demonstration:
+    """Right arm reaches the cube and closes; switch; left arm reaches the cup and closes."""
+    rng = np.random.default_rng(seed)
+    cube = np.array([0.5, -0.1, 0.02]) + rng.uniform(-0.05, 0.05, 3) * [1, 1, 0]
+    cup = np.array([0.5, 0.2, 0.05]) + rng.uniform(-0.05, 0.05, 3) * [1, 1, 0]
+    n1, n2 = 80 + int(rng.integers(0, 20)), 90 + int(rng.integers(0, 20))
+    r0, l0 = np.array([0.3, -0.3, 0.4]), np.array([0.3, 0.3, 0.4])
+    r = np.concatenate([minimum_jerk(r0, cube, n1), np.tile(cube, (30, 1)),
+                        np.tile(cube, (n2 + 30, 1))])
+    lft = np.concatenate([np.tile(l0, (n1 + 30, 1)), minimum_jerk(l0, cup, n2),
+                          np.tile(cup, (30, 1))])
+    n = len(r)
+    gr, gl = np.ones(n), np.ones(n)
+    gr[n1:] = 0.0
+    gl[n1 + 30 + n2:] = 0.0
+    q = np.tile(DOWN, (n, 1))
+    t = np.arange(n) / 100.0
+    ch = {"ee_pose/right": np.c_[r, q], "ee_pose/left": np.c_[lft, q],
+          "gripper/right": gr, "gripper/left": gl,
+          "objects/cube": np.tile(np.r_[cube, 1, 0, 0, 0], (n, 1)),
+          "objects/cup": np.tile(np.r_[cup, 1, 0, 0, 0], (n, 1))}
+    ev = [Event(0.0, "arm_switch", "right"), Event(t[n1 + 30], "arm_switch", "left")]
+    return Demonstration.from_arrays(t, ch, events=ev, task="two_arm", seed=seed,
+                                     source="teacher")
+
+
+def test_chunks_follow_switches():
+    d = two_arm_demo(0)
+    chunks = active_chunks(d)
+    assert [c[0] for c in chunks] == ["right", "left"]
+    assert chunks[0][1] == 0 and chunks[-1][2] == len(d) and chunks[0][2] == chunks[1][1]
+    assert d.t[chunks[1][1]] == pytest.approx(d.events[1].time)
+
+
+def test_initial_arm_inferred_without_switch_at_start():
+    d = two_arm_demo(1)
+    d.events = [d.events[1]]
+    assert [c[0] for c in active_chunks(d)] == ["right", "left"]
+
+
+def test_unknown_arm_in_event_is_named():
+    d = two_arm_demo(0)
+    d.events = [Event(0.5, "arm_switch", "middle")]
+    with pytest.raises(LfdkitError, match="event 0.*'middle'"):
+        active_chunks(d)
+
+
+def test_one_library_per_arm_breaks_at_switches_and_frames_per_arm():
+    demos = [two_arm_demo(s) for s in range(4)]
+    seg = PerArmSegmenter(method="test-gripper-cuts", every=1, min_seconds=0.05,
+                          frame_threshold=0.03, random_state=0).fit_segment(demos)
+    for d, segs in zip(demos, seg.segments, strict=True):
+        assert segs[0].start == 0 and segs[-1].end == len(d)
+        assert all(a.end == b.start for a, b in zip(segs, segs[1:], strict=False))
+        switch = active_chunks(d)[1][1]
+        assert switch in [s.start for s in segs]            # forced break
+        assert [s.label for s in segs] == ["right:1", "right:0", "left:1", "left:0"]
+        assert all(s.arm == s.label.split(":")[0] for s in segs)
+    fr = seg.info["frames"]
+    # The right arm's approach ends at the cube, the left arm's at the cup: each frame is found
+    # from its own arm's end points.
+    assert fr["right:1"] == "cube" and fr["left:1"] == "cup"
+
+
+def test_downsampling_maps_back_to_full_rate():
+    demos = [two_arm_demo(s) for s in range(3)]
+    full = PerArmSegmenter(method="test-gripper-cuts", every=1, min_seconds=0.05,
+                           random_state=0).fit_segment(demos)
+    coarse = PerArmSegmenter(method="test-gripper-cuts", every=5, min_seconds=0.05,
+                             random_state=0).fit_segment(demos)
+    for a, b in zip(full.segments, coarse.segments, strict=True):
+        assert [s.label for s in a] == [s.label for s in b]
+        assert max(abs(x.start - y.start) for x, y in zip(a, b, strict=True)) < 5
+
+
+def test_bparhmm_inner_runs_and_is_deterministic():
+    demos = [two_arm_demo(s) for s in range(3)]
+    kw = dict(params={"n_iter": 15}, every=5, random_state=3)
+    a = PerArmSegmenter(**kw).fit_segment(demos)
+    b = PerArmSegmenter(**kw).fit_segment(demos)
+    assert a.to_dict() == b.to_dict()
+    assert all(str(s.label).split(":")[0] in ("left", "right") for segs in a.segments
+               for s in segs)
