@@ -142,3 +142,26 @@ def test_demoset_schema_select_split():
     del ch["objects/box"]
     with pytest.raises(DemoError, match="missing \\['objects/box'\\]"):
         ds.append(make(channels=ch, name="odd"))
+
+
+def test_then_joins_clock_annotations_and_events():
+    from lfdkit.data.segment import Event
+    from lfdkit.data.synthetic import pick_and_place
+
+    a, b = pick_and_place(0), pick_and_place(1)
+    b.events = [Event(0.0, "correction_start")]
+    ab = a.then(b, source="correction")
+    assert np.all(np.diff(ab.t) > 0)
+    assert ab.events[-1].time == pytest.approx(a.t[-1] + 0.01)
+    assert ab.truth[len(a.truth)].start == len(a)
+    assert np.array_equal(ab.channels["ee_pose/right"][len(a):], b.channels["ee_pose/right"])
+    ab.validate()
+
+
+def test_then_names_the_differing_channel():
+    from lfdkit.data.synthetic import pick_and_place
+
+    a, b = pick_and_place(0), pick_and_place(1)
+    del b.channels["objects/cube"]
+    with pytest.raises(DemoError, match="objects/cube"):
+        a.then(b)

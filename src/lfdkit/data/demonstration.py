@@ -183,6 +183,41 @@ class Demonstration:
     def copy(self) -> Demonstration:
         return copy.deepcopy(self)
 
+    def then(self, other: Demonstration, **meta: Any) -> Demonstration:
+        """This demo followed by ``other`` (e.g. a robot's rollout up to a halt, then the
+        teacher's correction): ``other``'s clock is shifted to start one sample period after
+        this demo's end; events and annotations are shifted with it; metadata is this demo's,
+        updated with ``meta``. Both must have the same channels and widths.
+
+        >>> from lfdkit.data.synthetic import pick_and_place
+        >>> a, b = pick_and_place(0), pick_and_place(1)
+        >>> ab = a.then(b, source="correction")
+        >>> len(ab) == len(a) + len(b), ab.source, len(ab.truth) == len(a.truth) + len(b.truth)
+        (True, 'correction', True)
+        """
+        if self.schema() != other.schema():
+            mine, theirs = dict(self.schema()), dict(other.schema())
+            bad = sorted(k for k in set(mine) | set(theirs) if mine.get(k) != theirs.get(k))
+            raise DemoError(f"cannot join demo {other.name!r} to {self.name!r}: channels differ "
+                            f"({', '.join(f'{k}: {mine.get(k)} vs {theirs.get(k)}' for k in bad)})",
+                            channel=bad[0])
+        dt = float(np.median(np.diff(self.t))) if len(self) > 1 else 0.01
+        shift = self.t[-1] + dt - other.t[0]
+        n = len(self)
+        anns: dict[str, list[Segment]] = {}
+        for key in sorted(set(self.annotations) | set(other.annotations)):
+            anns[key] = list(self.annotations.get(key, [])) + [
+                Segment(**{**s.__dict__, "start": s.start + n, "end": s.end + n})
+                for s in other.annotations.get(key, [])]
+        events = list(self.events) + [Event(e.time + shift, e.kind, e.arm, dict(e.data))
+                                      for e in other.events]
+        return Demonstration(
+            t=np.concatenate([self.t, other.t + shift]),
+            channels={k: np.concatenate([v, other.channels[k]]) for k, v in
+                      self.channels.items()},
+            events=events, annotations=anns, frames={**other.frames, **self.frames},
+            meta={**copy.deepcopy(self.meta), **meta}, name=self.name)
+
     # ------------------------------------------------------------- validation
     def validate(self, file: str | None = None) -> Demonstration:
         """Check every invariant; raise a :class:`DemoError` naming file, demo, channel, index.
