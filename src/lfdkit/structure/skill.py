@@ -173,6 +173,18 @@ class Skill:
                 if mp.frame_name not in names:
                     raise SkillError(f"{where}: field 'primitives.{entity}.{label}.frame' "
                                      f"names unknown frame {mp.frame_name!r}")
+        if self.kind in ("fsa", "asm"):
+            from lfdkit.structure.asm import ASM
+            from lfdkit.structure.exemplar import StructureError
+            from lfdkit.structure.fsa import FSA
+
+            try:
+                (FSA if self.kind == "fsa" else ASM).from_dict(self.structure)
+            except StructureError as err:
+                raise SkillError(f"{where}: field 'structure.{err.field}' is malformed "
+                                 f"({err.message})") from None
+            except (KeyError, TypeError, ValueError) as err:
+                raise SkillError(f"{where}: field 'structure' is malformed ({err})") from None
         if self.kind == "sequence_graph":
             from lfdkit.structure.sequence_graph import SequenceGraph
 

@@ -1,0 +1,279 @@
+"""Exemplars: one demonstrated segment as the FSA and ASM of Niekum et al. (2013) use it.
+
+An :class:`Exemplar` is a segment of one demonstration (BP-AR-HMM segmentation, Sec. IV-A)
+together with everything structure learning and replay need of it: its motion category
+(``label``), arm and coordinate frame, its end-effector and gripper trajectory, the pose of its
+frame at its end (so that its goal's 6-DOF offset from the frame can be carried into a new
+scene, Sec. IV-C) and the observations at its first and last samples (the transition
+classifiers' data, Sec. IV-B).
+
+Observation feature vector
+--------------------------
+:func:`observation_features` (one observation) and :func:`demo_features` (every sample of a
+demonstration) produce the same vector, used at learning and at replay time::
+
+    for arm in arms (in the order given):      x, y, z, qw, qx, qy, qz   ee_pose/<arm>   (7)
+                                               opening                  gripper/<arm>   (1)
+    for name in objects (in the order given):  x, y, z, qw, qx, qy, qz   objects/<name>  (7)
+
+so ``d = 8 len(arms) + 7 len(objects)``; positions in metres (world frame), openings in [0, 1].
+Each quaternion is put in the hemisphere ``qw >= 0`` (``q`` and ``-q`` are one rotation, and a
+nearest-neighbour distance must not see them apart). A missing gripper channel reads as 1 (open).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from lfdkit.data import transforms as tf
+from lfdkit.data.demonstration import Demonstration
+from lfdkit.data.segment import Segment
+from lfdkit.errors import LfdkitError
+
+__all__ = ["UNSHIFTED_FRAMES", "Exemplar", "StructureError", "demo_features",
+           "exemplars_from_demos", "feature_names", "observation_features"]
+
+UNSHIFTED_FRAMES = ("none", "torso", "world")
+"""Frames whose goals replay unshifted, in world coordinates (the torso does not move)."""
+
+
+class StructureError(LfdkitError, ValueError):
+    """A malformed structure dict or bad input to a structure learner; ``field`` names the part
+    (``"nodes[3].label"``), relative to the structure dict."""
+
+    def __init__(self, field: str, message: str) -> None:
+        super().__init__(f"{field}: {message}")
+        self.field = field
+        self.message = message
+
+
+def feature_names(arms: Sequence[str], objects: Sequence[str]) -> list[str]:
+    """The names of the observation features, in order (``"ee_pose/right.qw"``, ...)."""
+    pose = ("x", "y", "z", "qw", "qx", "qy", "qz")
+    out = []
+    for arm in arms:
+        out += [f"ee_pose/{arm}.{c}" for c in pose] + [f"gripper/{arm}"]
+    for name in objects:
+        out += [f"objects/{name}.{c}" for c in pose]
+    return out
+
+
+def _canonical(pose: np.ndarray) -> np.ndarray:
+    pose = np.array(pose, dtype=float)
+    flip = pose[..., 3:4] < 0.0
+    pose[..., 3:7] = np.where(flip, -pose[..., 3:7], pose[..., 3:7])
+    return pose
+
+
+def _from_channels(ch: Mapping[str, Any], arms: Sequence[str], objects: Sequence[str],
+                   n: int | None) -> np.ndarray:
+    """Features from channels that are rows ``(w,)`` (``n`` None) or arrays ``(n, w)``."""
+
+    def get(key: str, width: int, default: float | None = None) -> np.ndarray:
+        if key not in ch:
+            if default is None:
+                raise LfdkitError(f"observation features: no channel {key!r}; has "
+                                  f"{sorted(ch)}")
+            return np.full((width,) if n is None else (n, width), default)
+        a = np.asarray(ch[key], dtype=float)
+        a = a.reshape(-1) if n is None else a.reshape(n, -1)
+        if a.shape[-1] != width:
+            raise LfdkitError(f"observation features: channel {key!r} has width "
+                              f"{a.shape[-1]}, expected {width}")
+        return a
+
+    parts = []
+    for arm in arms:
+        parts.append(_canonical(get(f"ee_pose/{arm}", 7)))
+        parts.append(get(f"gripper/{arm}", 1, 1.0))
+    for name in objects:
+        parts.append(_canonical(get(f"objects/{name}", 7)))
+    return np.concatenate(parts, axis=-1)
+
+
+def observation_features(obs: Any, arms: Sequence[str], objects: Sequence[str]) -> np.ndarray:
+    """The feature vector ``(8 len(arms) + 7 len(objects),)`` of one observation.
+
+    ``obs`` is an observation with ``channels()`` (:class:`lfdkit.sim.Observation`) or a mapping
+    of channel name -> row (one sample of a demonstration, e.g. ``{"ee_pose/right": (7,),
+    "gripper/right": (1,), "objects/leg": (7,)}``). Order and units: module docstring.
+
+    >>> row = {"ee_pose/right": [0.1, 0, 0.3, -1, 0, 0, 0], "gripper/right": [0.5],
+    ...        "objects/leg": [0.4, 0.1, 0, 1, 0, 0, 0]}
+    >>> observation_features(row, ["right"], ["leg"]).tolist()
+    [0.1, 0.0, 0.3, 1.0, -0.0, -0.0, -0.0, 0.5, 0.4, 0.1, 0.0, 1.0, 0.0, 0.0, 0.0]
+    """
+    ch = obs.channels() if hasattr(obs, "channels") and callable(obs.channels) else obs
+    return _from_channels(ch, arms, objects, None)
+
+
+def demo_features(demo: Demonstration, arms: Sequence[str], objects: Sequence[str]
+                  ) -> np.ndarray:
+    """:func:`observation_features` of every sample of ``demo``: ``(T, d)``."""
+    return _from_channels(demo.channels, arms, objects, len(demo))
+
+
+@dataclass
+class Exemplar:
+    """One demonstrated segment (module docstring).
+
+    Attributes
+    ----------
+    demo : index of its demonstration in the list it was built from.
+    index : its position in that demonstration's segment sequence.
+    start, end : sample indices in the demonstration, ``end`` exclusive.
+    label : motion category ("right:3").  arm : the arm that moves.
+    frame : an object/declared frame name, or one of :data:`UNSHIFTED_FRAMES`.
+    t : ``(n,)`` seconds since the segment's start.
+    pose : ``(n, 7)`` the arm's end-effector pose (world; quaternions made continuous).
+    gripper : ``(n, 1)`` the arm's gripper opening.
+    frame_pose : ``(7,)`` world pose of ``frame`` at the segment's last sample (identity for the
+        unshifted frames).
+    first_obs, last_obs : ``(d,)`` observation features at its first and last sample.
+    """
+
+    demo: int
+    index: int
+    start: int
+    end: int
+    label: str
+    arm: str
+    frame: str
+    t: np.ndarray
+    pose: np.ndarray
+    gripper: np.ndarray
+    frame_pose: np.ndarray
+    first_obs: np.ndarray
+    last_obs: np.ndarray
+
+    @property
+    def length(self) -> int:
+        """Number of samples."""
+        return int(self.end - self.start)
+
+    @property
+    def duration(self) -> float:
+        """Seconds from its first to its last sample."""
+        return float(self.t[-1] - self.t[0]) if len(self.t) else 0.0
+
+    @property
+    def shifted(self) -> bool:
+        """Whether replay carries its goal along with its frame."""
+        return self.frame not in UNSHIFTED_FRAMES
+
+    @property
+    def goal_offset(self) -> np.ndarray:
+        """``(7,)`` the final pose in its frame: ``F_end^-1 * pose[-1]``."""
+        return tf.relative(self.frame_pose, self.pose[-1])
+
+    _ARRAYS = (("t", 1, None), ("pose", 2, 7), ("gripper", 2, 1), ("frame_pose", 1, 7),
+               ("first_obs", 1, None), ("last_obs", 1, None))
+
+    def to_dict(self) -> dict[str, Any]:
+        d: dict[str, Any] = {"demo": int(self.demo), "index": int(self.index),
+                             "start": int(self.start), "end": int(self.end),
+                             "label": self.label, "arm": self.arm, "frame": self.frame}
+        for name, _, _ in self._ARRAYS:
+            d[name] = np.array(getattr(self, name), dtype=float)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any], where: str = "exemplar") -> Exemplar:
+        """Inverse of :meth:`to_dict`; :class:`StructureError` names a bad field."""
+        if not isinstance(d, Mapping):
+            raise StructureError(where, "expected an object")
+        kw: dict[str, Any] = {}
+        for name in ("demo", "index", "start", "end"):
+            v = d.get(name)
+            if isinstance(v, bool) or not isinstance(v, int | np.integer):
+                raise StructureError(f"{where}.{name}", f"expected an integer, got {v!r}")
+            kw[name] = int(v)
+        for name in ("label", "arm", "frame"):
+            v = d.get(name)
+            if not isinstance(v, str):
+                raise StructureError(f"{where}.{name}", f"expected a string, got {v!r}")
+            kw[name] = v
+        for name, ndim, width in cls._ARRAYS:
+            v = d.get(name)
+            try:
+                a = np.array(v, dtype=float)
+            except (TypeError, ValueError):
+                raise StructureError(f"{where}.{name}", "not a numeric array") from None
+            if a.ndim != ndim or (width is not None and a.shape[-1] != width):
+                raise StructureError(f"{where}.{name}", f"has shape {a.shape}, expected "
+                                     f"{'(n,)' if ndim == 1 else f'(n, {width})'}")
+            if not np.all(np.isfinite(a)):
+                raise StructureError(f"{where}.{name}", "is not finite")
+            kw[name] = a
+        n = len(kw["t"])
+        if n < 1 or len(kw["pose"]) != n or len(kw["gripper"]) != n:
+            raise StructureError(f"{where}.t", f"t, pose and gripper have {n}, "
+                                 f"{len(kw['pose'])} and {len(kw['gripper'])} samples")
+        if np.any(np.diff(kw["t"]) <= 0):
+            raise StructureError(f"{where}.t", "is not strictly increasing")
+        if kw["first_obs"].shape != kw["last_obs"].shape:
+            raise StructureError(f"{where}.last_obs", "differs in length from first_obs")
+        if abs(np.linalg.norm(kw["frame_pose"][3:]) - 1.0) > 1e-6:
+            raise StructureError(f"{where}.frame_pose", "quaternion is not of unit norm")
+        if kw["end"] - kw["start"] != n:
+            raise StructureError(f"{where}.end", f"spans {kw['end'] - kw['start']} samples "
+                                 f"but t has {n}")
+        return cls(**kw)
+
+
+def exemplars_from_demos(demos: Sequence[Demonstration],
+                         segments: Sequence[Sequence[Segment]], *,
+                         arms: Sequence[str] | None = None,
+                         objects: Sequence[str] | None = None) -> list[list[Exemplar]]:
+    """Per demonstration, its :class:`Exemplar` sequence, one per segment in the order given.
+
+    Parameters
+    ----------
+    demos : the demonstrations.
+    segments : per demo, its segments in execution order; each with ``label`` (motion category),
+        ``arm`` (None allowed when the demos have one arm) and ``frame`` (None reads "none").
+    arms, objects : the order of the observation features (default: ``demos[0].arms`` and
+        ``demos[0].objects``, sorted).
+    """
+    demos = list(demos)
+    if len(demos) != len(segments):
+        raise LfdkitError(f"exemplars: {len(demos)} demos but {len(segments)} segment lists")
+    if not demos:
+        raise LfdkitError("exemplars: no demonstrations")
+    arms = list(arms if arms is not None else demos[0].arms)
+    objects = list(objects if objects is not None else demos[0].objects)
+    out: list[list[Exemplar]] = []
+    for i, (demo, segs) in enumerate(zip(demos, segments, strict=True)):
+        where = demo.name or f"demo {i}"
+        if not segs:
+            raise LfdkitError(f"exemplars: {where} has no segments")
+        feats = demo_features(demo, arms, objects)
+        seq = []
+        for k, s in enumerate(segs):
+            arm = s.arm if s.arm is not None else (arms[0] if len(arms) == 1 else None)
+            if arm is None or f"ee_pose/{arm}" not in demo.channels:
+                raise LfdkitError(f"exemplars: {where}, segment {k} ({s.label!r}): arm "
+                                  f"{s.arm!r} unknown; arms: {arms}")
+            if not 0 <= s.start < s.end <= len(demo):
+                raise LfdkitError(f"exemplars: {where}, segment {k} spans [{s.start}, {s.end})"
+                                  f" outside the demo's {len(demo)} samples")
+            frame = "none" if s.frame is None else str(s.frame)
+            a, b = s.start, s.end
+            if frame in UNSHIFTED_FRAMES:
+                fpose = tf.IDENTITY.copy()
+            else:
+                fpose = demo.frame(frame).poses(demo.slice(b - 1, b))[0]
+            grip = (demo.channels[f"gripper/{arm}"][a:b] if f"gripper/{arm}" in demo.channels
+                    else np.ones((b - a, 1)))
+            seq.append(Exemplar(
+                demo=i, index=k, start=a, end=b, label=str(s.label), arm=arm, frame=frame,
+                t=demo.t[a:b] - demo.t[a],
+                pose=tf.quat_continuity(demo.channels[f"ee_pose/{arm}"][a:b]),
+                gripper=np.array(grip, dtype=float), frame_pose=np.asarray(fpose, dtype=float),
+                first_obs=feats[a].copy(), last_obs=feats[b - 1].copy()))
+        out.append(seq)
+    return out

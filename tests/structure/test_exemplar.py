@@ -1,0 +1,70 @@
+"""Exemplars and the observation feature vector."""
+
+import numpy as np
+import pytest
+
+from lfdkit.data import Demonstration, Segment
+from lfdkit.data import transforms as tf
+from lfdkit.sim.types import Observation
+from lfdkit.structure.exemplar import (
+    demo_features,
+    exemplars_from_demos,
+    feature_names,
+    observation_features,
+)
+
+
+def two_arm_demo(n=30):
+    t = np.arange(n) * 0.1
+    right = np.c_[np.linspace(0.3, 0.5, n), np.zeros(n), np.full(n, 0.2),
+                  np.tile([0.0, 1.0, 0.0, 0.0], (n, 1))]
+    left = np.c_[np.zeros(n), np.full(n, 0.3), np.full(n, 0.2),
+                 np.tile([-1.0, 0.0, 0.0, 0.0], (n, 1))]  # qw < 0: flipped in the features
+    yaw = tf.quat_xyzw_to_wxyz(np.array([0, 0, np.sin(0.3), np.cos(0.3)]))
+    leg = np.tile(np.r_[0.5, 0.1, 0.0, yaw], (n, 1))
+    ch = {"ee_pose/right": right, "ee_pose/left": left, "gripper/right": np.linspace(1, 0, n),
+          "gripper/left": np.ones(n), "objects/leg": leg, "wrench/right": np.zeros((n, 6))}
+    segs = [Segment(0, 12, "right:0", "leg", arm="right"),
+            Segment(12, 20, "right:1", "none", arm="right"),
+            Segment(20, n, "left:0", "torso", arm="left")]
+    return Demonstration.from_arrays(t, ch, name="d0"), segs
+
+
+def test_feature_layout_and_observation_equals_demo_row():
+    demo, _ = two_arm_demo()
+    arms, objects = ["right", "left"], ["leg"]
+    f = demo_features(demo, arms, objects)
+    assert f.shape == (len(demo), 8 * 2 + 7) == (len(demo), len(feature_names(arms, objects)))
+    i = 7
+    row = {k: v[i] for k, v in demo.channels.items()}
+    assert np.array_equal(observation_features(row, arms, objects), f[i])
+    obs = Observation(float(demo.t[i]), {a: demo.channels[f"ee_pose/{a}"][i] for a in arms},
+                      {a: float(demo.channels[f"gripper/{a}"][i, 0]) for a in arms},
+                      {a: np.zeros(6) for a in arms}, np.zeros(2),
+                      {"leg": demo.channels["objects/leg"][i]})
+    assert np.array_equal(observation_features(obs, arms, objects), f[i])
+    # order: right pose, right gripper, left pose (sign-flipped to qw >= 0), left gripper, leg
+    assert np.array_equal(f[i, :7], demo.channels["ee_pose/right"][i])
+    assert f[i, 7] == demo.channels["gripper/right"][i, 0]
+    assert np.array_equal(f[i, 8:15], np.r_[demo.channels["ee_pose/left"][i, :3], 1, 0, 0, 0])
+    assert np.array_equal(f[i, 16:], demo.channels["objects/leg"][i])
+
+
+def test_exemplars_from_demos():
+    demo, segs = two_arm_demo()
+    (seq,) = exemplars_from_demos([demo], [segs], arms=["right", "left"], objects=["leg"])
+    feats = demo_features(demo, ["right", "left"], ["leg"])
+    assert [e.label for e in seq] == ["right:0", "right:1", "left:0"]
+    assert [e.arm for e in seq] == ["right", "right", "left"]
+    for e, s in zip(seq, segs, strict=True):
+        assert (e.start, e.end, e.length) == (s.start, s.end, s.length)
+        assert np.array_equal(e.first_obs, feats[s.start])
+        assert np.array_equal(e.last_obs, feats[s.end - 1])
+        assert np.array_equal(e.pose, demo.channels[f"ee_pose/{e.arm}"][s.start:s.end])
+        assert e.duration == pytest.approx(demo.t[s.end - 1] - demo.t[s.start])
+    leg = seq[0]
+    assert leg.shifted and not seq[1].shifted and not seq[2].shifted
+    assert np.array_equal(leg.frame_pose, demo.channels["objects/leg"][11])
+    back = tf.compose(leg.frame_pose, leg.goal_offset)
+    assert np.allclose(back[:3], leg.pose[-1, :3])
+    assert np.array_equal(seq[1].frame_pose, tf.IDENTITY)
