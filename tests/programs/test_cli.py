@@ -19,9 +19,9 @@ def test_trace_needs_two_numbers(capsys):
     assert "two numbers" in capsys.readouterr().err
 
 
-def test_unimplemented_task_is_a_clear_error(capsys):
-    assert main(["npi", "train", "canon", "-o", "x"]) == 1
-    assert "not implemented" in capsys.readouterr().err
+def test_unknown_task_is_a_clear_error(capsys):
+    assert main(["npi", "train", "juggle", "-o", "x"]) == 1
+    assert "unknown NPI task 'juggle'" in capsys.readouterr().err
 
 
 def test_max_needs_a_base(capsys, tmp_path):

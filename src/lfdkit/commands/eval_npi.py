@@ -62,10 +62,10 @@ def evaluate_npi(models: Path = typer.Option(Path("build/npi"), "--models",
         typer.echo(json.dumps(result, indent=2))
         return
     typer.echo("Table 1: per-sequence accuracy (%)")
-    typer.echo(f"  {'task':<10}{'single':>8}{'multi':>8}{'+max':>8}")
+    typer.echo(f"  {'task':<14}{'single':>8}{'multi':>8}{'+max':>8}")
     for task, row in result["table_1"].items():
         cells = "".join(f"{'-' if v is None else v:>8}" for v in row.values())
-        typer.echo(f"  {task:<10}{cells}")
+        typer.echo(f"  {task:<14}{cells}")
     for task, c in result["curves"].items():
         typer.echo(f"{task}: accuracy (%) by length")
         for key in ("npi", "seq2seq"):

@@ -16,7 +16,8 @@ npi_app = typer.Typer(help="Neural Programmer-Interpreters (Reed & de Freitas 20
                       no_args_is_help=True)
 
 DEFAULT_LENGTHS = {"addition": [10, 20, 100, 500, 1000], "sort": [10, 20, 40, 60],
-                   "max": [10, 20, 40]}
+                   "max": [10, 20, 40], "canon": [None], "canon-unseen": [None]}
+# canonicalisation: None is a uniformly random pose; a length is a distance in 15-degree steps
 
 
 def _short(name: str) -> str:
@@ -57,9 +58,6 @@ def train(task: str = typer.Argument(..., help="addition, sort, canon, multi or 
     """Train an NPI from execution traces and save it (safetensors + JSON)."""
     from lfdkit.programs.npi import checkpoint
 
-    if task == "canon":
-        raise LfdkitError("npi task 'canon' (canonicalisation) is not implemented yet; "
-                          "choose addition, sort, multi or max")
     base_model = previous = None
     if task == "max" and base is None:
         raise LfdkitError("npi train max needs --base MODEL_DIR (a trained sort or multi "
@@ -116,7 +114,7 @@ def evaluate(model_dir: Path = typer.Argument(..., help="A model folder from `np
     asked = _lengths(lengths)
     report = {}
     for task in meta.get("tasks", []):
-        report[task] = {str(k): accuracy(core, task, k, n, seed=seed)
+        report[task] = {"any" if k is None else str(k): accuracy(core, task, k, n, seed=seed)
                         for k in (asked or DEFAULT_LENGTHS[task])}
     if as_json:
         typer.echo(json.dumps(report, indent=2))
@@ -125,17 +123,22 @@ def evaluate(model_dir: Path = typer.Argument(..., help="A model folder from `np
         typer.echo(f"{task}:")
         for k, r in rows.items():
             rate = r["steps"] / max(r["seconds"], 1e-9)
-            typer.echo(f"  length {k:>5}: {100 * r['accuracy']:6.1f}% of {r['n']}  "
+            label = "random pose" if k == "any" else f"length {k:>5}"
+            typer.echo(f"  {label}: {100 * r['accuracy']:6.1f}% of {r['n']}  "
                        f"({rate:,.0f} steps/s)")
 
 
 @npi_app.command("trace")
-def trace(task: str = typer.Argument(..., help="addition, sort or max."),
-          numbers: list[int] = typer.Argument(..., help="addition: A B; sort, max: digits.")
+def trace(task: str = typer.Argument(..., help="addition, sort, max or canon."),
+          numbers: list[int] = typer.Argument(..., help="addition: A B; sort, max: digits; "
+                                              "canon: AZIMUTH ELEVATION [CAR SEED] (degrees)")
           ) -> None:
     """Print the reference execution trace, indented by call depth."""
     from lfdkit.programs.npi.tasks import TASKS
 
+    if task == "canon":
+        _trace_canon(numbers)
+        return
     if task not in TASKS:
         raise LfdkitError(f"no trace generator for {task!r}; choose one of {', '.join(TASKS)}")
     if task == "addition":
@@ -146,6 +149,19 @@ def trace(task: str = typer.Argument(..., help="addition, sort or max."),
         problem = list(numbers)
     t = TASKS[task]
     typer.echo(t.trace(problem).format(t.make_env(problem)))
+
+
+def _trace_canon(numbers: list[int]) -> None:
+    from lfdkit.programs.npi import canon
+
+    if len(numbers) not in (2, 3) or any(v % canon.STEP_DEG for v in numbers[:2]):
+        raise LfdkitError("npi trace canon takes AZIMUTH ELEVATION [CAR SEED], the angles in "
+                          "degrees, multiples of 15 (elevation 0-60), e.g. 90 45")
+    shapes = canon.ShapeSet("trace", [numbers[2] if len(numbers) == 3 else 0])
+    az, el = numbers[0] % 360 // canon.STEP_DEG, numbers[1] // canon.STEP_DEG
+    env = canon.CanonEnv(shapes, 0, az, el)
+    trace = canon.canon_trace(env)
+    typer.echo(trace.format(env))
 
 
 def register(app: typer.Typer) -> None:

@@ -18,15 +18,18 @@ from lfdkit.programs.npi.tasks import DOMAINS, TASKS
 from lfdkit.programs.npi.trace import ACT
 from lfdkit.programs.npi.train import CallSet, TrainLog, called_programs, fit, freeze_except
 
-SINGLE = ("addition", "sort")
-RECIPES = ("addition", "sort", "multi", "max")
+SINGLE = ("addition", "sort", "canon")
+RECIPES = ("addition", "sort", "canon", "multi", "max")
+TASKS_OF = {"canon": ["canon", "canon-unseen"]}  # what a recipe's model is evaluated on
 
 
 def new_model(domains: list[str], seed: int = 0) -> NPI:
     """A fresh NPI whose program table holds ACT and every base program of ``domains``."""
     programs = [ACT] + [f"{d}/{p}" for d in domains for p in DOMAINS[d].programs]
     config = NPIConfig(domains={d: list(DOMAINS[d].obs_sizes) for d in domains},
-                       programs=programs)
+                       programs=programs,
+                       images={d: list(DOMAINS[d].image_shape) for d in domains
+                               if hasattr(DOMAINS[d], "image_shape")})
     return NPI(config, seed=seed)
 
 
@@ -68,7 +71,7 @@ def train_task(recipe: str, *, examples: int | None = None, seed: int = 0,
         traces = task_traces(recipe, examples, seed)
         log = fit(model, CallSet.from_traces(traces, model.config.programs), seed=seed,
                   iterations=iterations, max_seconds=left(), callback=callback)
-        tasks = [recipe]
+        tasks = TASKS_OF.get(recipe, [recipe])
     elif recipe == "multi":
         model = base if base is not None else new_model(["addition", "array"], seed)
         traces = task_traces("addition", examples, seed) + task_traces("sort", examples, seed)
@@ -106,9 +109,10 @@ def _log_dict(log: TrainLog, total: float) -> dict:
             "errors": log.last_errors(), "history": log.history}
 
 
-def accuracy(model_or_core, task: str, length: int, n: int, seed: int = 1234,
+def accuracy(model_or_core, task: str, length: int | None, n: int, seed: int = 1234,
              max_depth: int = 10) -> dict:
-    """Per-sequence accuracy of ``task`` on ``n`` fresh problems of size ``length``.
+    """Per-sequence accuracy of ``task`` on ``n`` fresh problems of size ``length`` (``None``:
+    the task's own mix, a random pose for canonicalisation).
 
     A problem counts as solved when the run returns and the environment is right; a run that
     exceeds its step budget (four times the reference trace, plus 100) counts as wrong.
@@ -119,7 +123,8 @@ def accuracy(model_or_core, task: str, length: int, n: int, seed: int = 1234,
 
     core = model_or_core if isinstance(model_or_core, NumpyCore) else NumpyCore(model_or_core)
     t = TASKS[task]
-    rng = np.random.default_rng([seed, length, list(TASKS).index(task)])
+    rng = np.random.default_rng([seed, 10**6 if length is None else length,
+                                 list(TASKS).index(task)])
     ok = steps = 0
     start, cpu = time.perf_counter(), time.process_time()
     for _ in range(n):

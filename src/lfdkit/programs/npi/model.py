@@ -15,6 +15,10 @@ embedding sum of the one-hot features with unit-variance rows, its output is lay
 linear layers are Xavier-initialised, the LSTM's recurrent weights orthogonal with forget-gate
 bias 1, and program embeddings and keys are unit-variance Gaussian.
 
+Domains whose observations are images (canonicalisation) use :class:`ImageEncoder`, a small
+CNN, instead: ``NPIConfig.images`` maps them to the image shape ``(channels, height, width)``
+and their observations are the uint8 pixels, flattened.
+
 Program names are qualified by domain, ``"addition/ADD1"``; ``"ACT"`` is shared by all domains.
 """
 
@@ -43,6 +47,7 @@ class NPIConfig:
     n_args: int = 3
     arg_depth: int = 10
     head_hidden: int = 128
+    images: dict[str, list[int]] = field(default_factory=dict)  # domain -> (C, H, W)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -76,6 +81,52 @@ class Encoder(nn.Module):
         return self.norm(self.out(torch.relu(first)))
 
 
+class ImageEncoder(nn.Module):
+    """``f_enc`` for rendered views: (obs (..., C*H*W) uint8 pixels, args (..., 3)) -> state.
+
+    Three stride-2 convolutions (16, 32, 64 channels; 32x32 -> 4x4) with ReLU, a linear
+    layer to ``state_dim``, plus an embedding sum of the arguments, layer-normalised.
+    Pixels are scaled to [-0.5, 0.5]; convolutions are He-initialised.
+    """
+
+    def __init__(self, image_shape: list[int], n_args: int, arg_depth: int, state_dim: int):
+        super().__init__()
+        c, h, w = image_shape
+        self.image_shape = (c, h, w)
+        self.n_obs = c * h * w
+        self.arg_depth = arg_depth
+        self.conv = nn.Sequential(nn.Conv2d(c, 16, 5, stride=2, padding=2), nn.ReLU(),
+                                  nn.Conv2d(16, 32, 3, stride=2, padding=1), nn.ReLU(),
+                                  nn.Conv2d(32, 64, 3, stride=2, padding=1), nn.ReLU())
+        for layer in self.conv:
+            if isinstance(layer, nn.Conv2d):
+                nn.init.kaiming_normal_(layer.weight, nonlinearity="relu")
+                nn.init.zeros_(layer.bias)
+        self.fc = nn.Linear(64 * ((h + 7) // 8) * ((w + 7) // 8), state_dim)
+        nn.init.xavier_uniform_(self.fc.weight)
+        nn.init.zeros_(self.fc.bias)
+        self.register_buffer("offsets", torch.arange(n_args) * arg_depth, persistent=False)
+        self.args_table = nn.Parameter(torch.randn(n_args * arg_depth, state_dim) / np.sqrt(4))
+        self.norm = nn.LayerNorm(state_dim)
+
+    def images(self, pixels: torch.Tensor) -> torch.Tensor:
+        """(N, C*H*W) pixels -> (N, state_dim) features (before the arguments are added)."""
+        x = pixels.float().view(-1, *self.image_shape) / 255.0 - 0.5
+        return self.fc(self.conv(x).flatten(1))
+
+    def forward(self, obs: torch.Tensor, args: torch.Tensor,
+                valid: torch.Tensor | None = None) -> torch.Tensor:
+        """``valid`` (..., ) bool (optional): only those positions are encoded (rest zero)."""
+        lead = obs.shape[:-1]
+        a = self.args_table[args.clamp(0, self.arg_depth - 1) + self.offsets].sum(-2)
+        if valid is None:
+            feats = self.images(obs.reshape(-1, self.n_obs)).view(*lead, -1)
+            return self.norm(torch.relu(feats) + a)
+        out = obs.new_zeros((*lead, a.shape[-1]), dtype=torch.float32)
+        out[valid] = self.norm(torch.relu(self.images(obs[valid])) + a[valid])
+        return out
+
+
 def _mlp(n_in: int, n_hidden: int, n_out: int) -> nn.Sequential:
     net = nn.Sequential(nn.Linear(n_in, n_hidden), nn.ReLU(), nn.Linear(n_hidden, n_out))
     for layer in (net[0], net[2]):
@@ -92,8 +143,10 @@ class NPI(nn.Module):
         gen_state = torch.random.get_rng_state()
         torch.manual_seed(seed)
         self.config = c = config
-        self.enc = nn.ModuleDict({d: Encoder(s, c.n_args, c.arg_depth, c.state_dim)
-                                  for d, s in sorted(c.domains.items())})
+        self.enc = nn.ModuleDict({
+            d: ImageEncoder(c.images[d], c.n_args, c.arg_depth, c.state_dim) if d in c.images
+            else Encoder(s, c.n_args, c.arg_depth, c.state_dim)
+            for d, s in sorted(c.domains.items())})
         n = len(c.programs)
         self.m_prog = nn.Parameter(torch.randn(n, c.prog_dim))
         self.m_key = nn.Parameter(torch.randn(n, c.key_dim))
@@ -153,7 +206,12 @@ class NPI(nn.Module):
         for d in sorted(set(domain)):
             rows = torch.tensor([i for i, x in enumerate(domain) if x == d])
             enc = self.enc[d]
-            state[rows] = enc(obs[rows, :, : enc.n_obs], args[rows, None, :].expand(-1, t, -1))
+            a = args[rows, None, :].expand(-1, t, -1)
+            if isinstance(enc, ImageEncoder):  # the CNN skips the padding
+                valid = None if lengths is None else torch.arange(t)[None, :] < lengths[rows, None]
+                state[rows] = enc(obs[rows, :, : enc.n_obs], a, valid)
+            else:
+                state[rows] = enc(obs[rows, :, : enc.n_obs], a)
             mask[rows] = self.domain_mask(d)
         p = self.m_prog[prog][:, None, :].expand(-1, t, -1)
         x = torch.relu(self.fuse(torch.cat([state, p], dim=-1)))
@@ -181,7 +239,11 @@ class NumpyCore:
         c = self.config = model.config
         g = {k: v.detach().cpu().numpy().astype(np.float32) for k, v in model.state_dict().items()}
         self.enc = {}
+        self.image_enc = {}
         for d, enc in model.enc.items():
+            if isinstance(enc, ImageEncoder):  # the CNN runs in torch (once per new view)
+                self.image_enc[d] = enc
+                continue
             self.enc[d] = (enc.offsets.numpy(), enc.n_obs, g[f"enc.{d}.table"],
                            g[f"enc.{d}.bias"], g[f"enc.{d}.out.weight"].T.copy(),
                            g[f"enc.{d}.out.bias"], g[f"enc.{d}.norm.weight"],
@@ -211,6 +273,12 @@ class NumpyCore:
         return np.zeros((self.config.layers, 2, self.config.hidden), dtype=np.float32)
 
     def encode(self, domain: str, obs: np.ndarray, args) -> np.ndarray:
+        if domain in self.image_enc:
+            enc = self.image_enc[domain]
+            with torch.no_grad():
+                s = enc(torch.as_tensor(np.asarray(obs)[None, : enc.n_obs]),
+                        torch.as_tensor(np.asarray(args, dtype=np.int64)[None]))
+            return s[0].numpy()
         offsets, n_obs, table, b1, w2, b2, gamma, beta = self.enc[domain]
         feats = np.concatenate([np.asarray(obs[:n_obs], dtype=np.int64),
                                 np.clip(np.asarray(args, dtype=np.int64), 0,

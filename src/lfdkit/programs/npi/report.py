@@ -1,8 +1,8 @@
 """The paper's experiments: Table 1 and the generalisation curves, from saved model folders.
 
-:func:`ensure_models` loads ``addition``, ``sort``, ``multi`` and ``max`` from a root folder,
-training (and saving) the ones that are missing; :func:`table_1` and :func:`curves` measure
-them. Everything is seeded; the same seeds give the same numbers.
+:func:`ensure_models` loads ``addition``, ``sort``, ``canon``, ``multi`` and ``max`` from a
+root folder, training (and saving) the ones that are missing; :func:`table_1` and
+:func:`curves` measure them. Everything is seeded; the same seeds give the same numbers.
 """
 
 from __future__ import annotations
@@ -14,12 +14,14 @@ from lfdkit.programs.npi.experiment import accuracy, train_task
 from lfdkit.programs.npi.model import NumpyCore
 
 TABLE_LENGTHS = {"addition": (2, 5, 10, 15, 20), "sort": (2, 5, 10, 15, 20),
-                 "max": (2, 5, 10, 15, 20)}
+                 "canon": (None,), "canon-unseen": (None,), "max": (2, 5, 10, 15, 20)}
+SINGLE_MODEL = {"addition": "addition", "sort": "sort", "canon": "canon",
+                "canon-unseen": "canon"}  # the single-task model of each task
 CURVE_LENGTHS = {"addition": (5, 10, 20, 50, 100, 500, 1000), "sort": (5, 10, 20, 30, 40, 60)}
 
 
-def ensure_models(root: Path, *, recipes=("addition", "sort", "multi", "max"), seed: int = 0,
-                  train: bool = True, minutes: float = 14.0, trainer=None) -> dict:
+def ensure_models(root: Path, *, recipes=("addition", "sort", "canon", "multi", "max"),
+                  seed: int = 0, train: bool = True, minutes: float = 14.0, trainer=None) -> dict:
     """``{recipe: (model, meta)}`` for the recipes found in (or trained into) ``root``.
 
     ``max`` extends the ``multi`` model when there is one, else the ``sort`` model.
@@ -52,11 +54,11 @@ def table_1(models: dict, n: int = 20, seed: int = 1234) -> dict:
     """Per-sequence accuracy (%) of each task for the single, multi and +max models."""
     columns = {"single": None, "multi": models.get("multi"), "+max": models.get("max")}
     out = {}
-    for task in ("addition", "sort", "max"):
+    for task in TABLE_LENGTHS:
         row = {}
         for col, entry in columns.items():
-            entry = models.get({"addition": "addition", "sort": "sort"}.get(task)) \
-                if col == "single" and task != "max" else entry
+            if col == "single":
+                entry = models.get(SINGLE_MODEL.get(task))
             if entry is None or task not in entry[1].get("tasks", []):
                 row[col] = None
                 continue

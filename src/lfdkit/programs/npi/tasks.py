@@ -2,6 +2,10 @@
 
 >>> TASKS["addition"].check(TASKS["addition"].solve((96, 125)))
 True
+
+``canon`` and ``canon-unseen`` are canonicalisation on the seen and the unseen cars; their
+"length" is the distance to the canonical view in 15-degree steps, and ``None`` (what they are
+trained and reported on) draws a uniformly random pose.
 """
 
 from __future__ import annotations
@@ -11,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lfdkit.programs.npi import addition, sort
+from lfdkit.programs.npi import addition, canon, sort
 from lfdkit.programs.npi.trace import NO_ARGS, Trace, Tracer
 
 
@@ -25,10 +29,10 @@ class Task:
     env_class: type
     bodies: dict
     top: str
-    sample: Callable[[np.random.Generator, int], object]
+    sample: Callable[[np.random.Generator, int | None], object]
     make_env: Callable[[object], object]
     check: Callable[[object], bool]
-    train_lengths: tuple[int, ...]
+    train_lengths: tuple[int | None, ...]
     examples_per_length: int
 
     def trace(self, problem) -> Trace:
@@ -54,6 +58,11 @@ TASKS = {
                  sort.ArrayEnv, lambda env: env.sorted_ok(), tuple(range(2, 21)), 64),
     "max": Task("max", "array", sort.ArrayEnv, sort.BODIES, "MAX", sort.sample_array,
                 sort.ArrayEnv, lambda env: env.max_ok(), tuple(range(2, 21)), 16),
+    "canon": Task("canon", "canon", canon.CanonEnv, canon.BODIES, "GOTO", canon.sampler("seen"),
+                  canon.make_env, lambda env: env.canonical(), (None,), 3000),
+    "canon-unseen": Task("canon-unseen", "canon", canon.CanonEnv, canon.BODIES, "GOTO",
+                         canon.sampler("unseen"), canon.make_env, lambda env: env.canonical(),
+                         (None,), 3000),
 }
 
-DOMAINS = {"addition": addition.AdditionEnv, "array": sort.ArrayEnv}
+DOMAINS = {"addition": addition.AdditionEnv, "array": sort.ArrayEnv, "canon": canon.CanonEnv}

@@ -35,8 +35,9 @@ class CallSet:
     """All calls of a list of traces, stored flat (one row per step); calls grouped by program.
 
     Per call: ``domain``, ``prog`` (n_calls,), ``args`` (n_calls, 3), ``start`` and ``length``
-    (n_calls,) into the step arrays. Per step: ``obs`` (n_steps, F_max) int8 and the targets
-    ``end`` (n_steps,), ``next_prog`` (n_steps,), ``next_args`` (n_steps, 3).
+    (n_calls,) into the step arrays. Per step: ``obs`` (n_steps, F_max) uint8 (symbols or
+    pixels) and the targets ``end`` (n_steps,), ``next_prog`` (n_steps,), ``next_args``
+    (n_steps, 3).
     """
 
     domain: list[str]
@@ -71,7 +72,7 @@ class CallSet:
                     next_prog.append(0 if step.end else qualify(tr.domain, step.prog))
                     next_args.append(step.args)
         f_max = max(len(o) for o in obs)
-        obs_arr = np.zeros((len(obs), f_max), dtype=np.int8)
+        obs_arr = np.zeros((len(obs), f_max), dtype=np.uint8)
         for i, o in enumerate(obs):
             obs_arr[i, : len(o)] = o
         length_arr = np.array(length, dtype=np.int64)
