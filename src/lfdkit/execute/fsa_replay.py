@@ -1,0 +1,310 @@
+"""Replay of an FSA or ASM skill (Niekum et al. 2013, Sec. IV-C): exemplar choice, DMP with its
+goal shifted into the segment's frame, transition classification.
+
+At each node:
+
+1. choose the node's exemplar whose first observation is nearest the current one
+   (:meth:`FSA.choose_exemplar`; features of :func:`~lfdkit.structure.exemplar.
+   observation_features`);
+2. fit a :class:`~lfdkit.primitives.CartesianDMP` to its end-effector poses, start it at the
+   arm's current pose and give it the exemplar's duration; its goal keeps the exemplar's 6-DOF
+   offset from its frame, now at the frame's *current* pose,
+   ``g = F_now * F_end^-1 * x_end`` (:func:`~lfdkit.structure.fsa.shifted_goal`); frames
+   "none", "torso" and "world" leave the goal where it was demonstrated;
+3. plan the trajectory at ``plan_dt`` (0.1 s) and execute it: the pose between the knots is
+   interpolated at the world's control period ``world.dt`` (linear in position, slerp in
+   orientation), with the exemplar's gripper opening profile (time-scaled to the plan's
+   duration); only the exemplar's arm is commanded, so the other holds;
+4. classify the transition on the observation reached (:meth:`FSA.next_node`).
+
+It stops at END (success = ``world.success()``), when ``max_seconds`` have passed
+("timeout"), when ``halt(obs, node_name)`` returns True after a control step ("halted": a
+teacher or a person takes over), or when a node is entered more than ``max_node_visits`` times
+("infinite loop" -- ASM's failure in the paper). Reaching END without success is a
+"misclassified transition": some classifier chose a successor (END among them) for which the
+task was not ready. A world may explain a failure better: if it has ``failure_hint()``
+returning a non-empty string ("missed grasp"), that string replaces "misclassified transition"
+or "timeout" (the executor's own reason stays in ``info["executor_reason"]``).
+
+The world is the :class:`~lfdkit.execute.executor.World` protocol plus, optionally,
+``frame_pose(name) -> (7,)`` (without it, object frames are read from ``obs.objects``).
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from lfdkit.data import transforms as tf
+from lfdkit.data.demonstration import Demonstration
+from lfdkit.data.frames import Frame
+from lfdkit.data.segment import Event, Segment
+from lfdkit.errors import LfdkitError
+from lfdkit.execute.executor import Command, Rollout
+from lfdkit.primitives.cartesian import CartesianDMP
+from lfdkit.structure.asm import ASM
+from lfdkit.structure.exemplar import Exemplar, observation_features
+from lfdkit.structure.fsa import END, FSA, shifted_goal
+from lfdkit.structure.skill import Skill, SkillError
+
+__all__ = ["DMP_DEFAULTS", "FSA_REASONS", "FSARollout", "Plan", "plan_exemplar", "replay"]
+
+FSA_REASONS = ("misclassified transition", "infinite loop", "timeout", "halted")
+"""Why an FSA/ASM replay failed (a world's ``failure_hint()`` may replace the first and third)."""
+
+
+@dataclass
+class FSARollout(Rollout):
+    """A :class:`~lfdkit.execute.executor.Rollout` with the FSA's view of it.
+
+    nodes : ``(node id, seconds since start when entered)``, one per visit (START and END not
+        listed).  names : each visit's node name ("right:3", "right:3.a"; ASM: the category).
+    labels : each visit's motion category.  exemplars : each visit's chosen exemplar as
+        ``(demo, position)`` in the skill's exemplar sequences.
+    reason : None on success, else one of :data:`FSA_REASONS` or the world's failure hint.
+    info : ``visits`` (name -> count), ``ended`` (END reached), ``executor_reason``, ``hint``.
+    demo : the trajectory, with ``annotations["replay"]``: one segment per visit.
+    """
+
+    names: list[str] = field(default_factory=list)
+    labels: list[str] = field(default_factory=list)
+    exemplars: list[tuple[int, int]] = field(default_factory=list)
+
+
+@dataclass
+class Plan:
+    """A planned primitive: knots ``t (m,)`` s from its start, ``poses (m, 7)``, its ``goal``
+    ``(7,)`` and the exemplar it came from (for the gripper profile)."""
+
+    t: np.ndarray
+    poses: np.ndarray
+    goal: np.ndarray
+    exemplar: Exemplar
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1])
+
+    def at(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Poses ``(n, 7)`` and gripper openings ``(n,)`` at ``times (n,)`` (clipped to the
+        plan): linear in position, slerp in orientation, the exemplar's opening time-scaled."""
+        times = np.clip(np.asarray(times, dtype=float), 0.0, self.duration)
+        pos = np.stack([np.interp(times, self.t, self.poses[:, c]) for c in range(3)], axis=1)
+        if len(self.t) > 1:
+            quat = tf.slerp(self.t, self.poses[:, 3:], times)
+        else:
+            quat = np.tile(self.poses[0, 3:], (len(times), 1))
+        ex = self.exemplar
+        scale = ex.duration / self.duration if self.duration > 0 else 0.0
+        grip = np.interp(times * scale, ex.t, ex.gripper[:, 0])
+        return np.c_[pos, quat], np.clip(grip, 0.0, 1.0)
+
+
+DMP_DEFAULTS = {"alpha_s": 8.0}
+"""CartesianDMP parameters of replay. The phase decays faster than the primitive's default
+(``alpha_s`` 3): the transformation system's ``-K (g - x_0) s`` term is compensated by the
+learned forcing only for the demonstrated displacement, so a new start or goal leaves about
+``|Delta(g - x_0)| s(tau)`` at ``t = tau``: 1.4 cm of a 30 cm reach into a turned frame with
+``s(tau) = e^-3``, 0.01 mm with ``e^-8``."""
+
+
+def plan_exemplar(ex: Exemplar, start: np.ndarray, frame_now: np.ndarray | None, *,
+                  plan_dt: float = 0.1, dmp: Mapping[str, Any] | None = None) -> Plan:
+    """Plan exemplar ``ex`` from the arm's pose ``start (7,)`` with its frame now at
+    ``frame_now (7,)`` (None: unshifted): a CartesianDMP (``DMP_DEFAULTS`` updated with
+    ``dmp``; ``n_basis`` default ``min(50, max(5, n // 2))`` for ``n`` samples) fitted to
+    ``ex.pose``, goal :func:`shifted_goal`, duration the exemplar's, knots every ``plan_dt`` s
+    and at the end. An exemplar of fewer than 3 samples or no duration is a straight line to
+    the goal over ``max(duration, plan_dt)``."""
+    start = np.asarray(start, dtype=float)
+    goal = shifted_goal(ex, frame_now)
+    if float(np.dot(goal[3:], start[3:])) < 0.0:  # the short way round
+        goal = np.r_[goal[:3], -goal[3:]]
+    n, dur = len(ex.t), ex.duration
+    if n < 3 or dur <= 0.0:
+        t = np.array([0.0, max(dur, plan_dt)])
+        q = tf.slerp([0.0, 1.0], np.stack([start[3:], goal[3:]]), [0.0, 1.0])
+        return Plan(t, np.c_[np.stack([start[:3], goal[:3]]), q], goal, ex)
+    params = {"n_basis": min(50, max(5, n // 2)), **DMP_DEFAULTS, **(dmp or {})}
+    prim = CartesianDMP(**params).fit(ex.t, ex.pose)
+    knots = np.arange(0.0, dur, plan_dt)
+    if dur - knots[-1] > 1e-9:
+        knots = np.r_[knots, dur]
+    poses = prim.rollout(knots, start=start, goal=goal, tau=dur)
+    poses[:, 3:] = tf.normalize_quat(poses[:, 3:])
+    return Plan(knots, poses, goal, ex)
+
+
+def _policy(skill_or_structure: Any) -> tuple[FSA | ASM, Skill | None]:
+    s = skill_or_structure
+    if isinstance(s, FSA | ASM):
+        return s, None
+    if isinstance(s, Skill):
+        if s.kind not in ("fsa", "asm"):
+            raise SkillError(f"replay runs fsa and asm skills; this one is {s.kind!r}")
+        return (FSA if s.kind == "fsa" else ASM).from_dict(s.structure), s
+    if isinstance(s, Mapping) and s.get("format") in ("fsa", "asm"):
+        return (FSA if s["format"] == "fsa" else ASM).from_dict(s), None
+    raise LfdkitError(f"replay needs a Skill, an FSA, an ASM or a structure dict, got "
+                      f"{type(s).__name__}")
+
+
+def _layout(policy: FSA | ASM, arms: Sequence[str] | None, objects: Sequence[str] | None
+            ) -> tuple[list[str], list[str]]:
+    out = []
+    for name, given, stored in (("arms", arms, policy.arms_), ("objects", objects,
+                                                               policy.objects_)):
+        if given is not None and stored is not None and list(given) != list(stored):
+            raise LfdkitError(f"replay: {name} {list(given)} differ from the skill's "
+                              f"{list(stored)} (the observation features would not match)")
+        value = given if given is not None else stored
+        if value is None:
+            raise LfdkitError(f"replay: the structure does not say its {name}; pass {name}=")
+        out.append(list(value))
+    return out[0], out[1]
+
+
+def replay(skill_or_structure: Any, world: Any, *, command_type: type | None = None,
+           arms: Sequence[str] | None = None, objects: Sequence[str] | None = None,
+           max_seconds: float | None = None, plan_dt: float = 0.1,
+           max_node_visits: int | None = None,
+           halt: Callable[[Any, str], bool] | None = None, random_state: Any = None,
+           record: bool = True, dmp: Mapping[str, Any] | None = None) -> FSARollout:
+    """Run an FSA or ASM skill in ``world`` (already reset) until END or a limit (module
+    docstring) and return the :class:`FSARollout`.
+
+    Parameters
+    ----------
+    skill_or_structure : a :class:`Skill` of kind "fsa"/"asm", an :class:`FSA`/:class:`ASM`,
+        or a structure dict.
+    world : ``dt``, ``observe()``, ``step(command)``, ``success()``; optionally
+        ``frame_pose(name)`` and ``failure_hint()``.
+    command_type : the world's command class, built as ``command_type(pose=(7,), frame="world",
+        gripper=float, arm=str)``; default :class:`lfdkit.execute.executor.Command`.
+    arms, objects : the observation features' layout; default (and must equal) the skill's.
+    max_seconds : default three times the longest demonstration (sum of its exemplars).
+    plan_dt : the DMP plan's knot spacing, s.
+    max_node_visits : default ``2 * (most visits of a node in one demo) + 1``.
+    halt : ``halt(obs, node_name) -> bool``, asked after every control step.
+    random_state : unused (replay is deterministic: nearest neighbours, ties to the first);
+        accepted so that callers pass one seed everywhere.
+    record : keep the trajectory as ``rollout.demo``.
+    dmp : CartesianDMP parameters over :data:`DMP_DEFAULTS`.
+    """
+    del random_state
+    policy, skill = _policy(skill_or_structure)
+    arms, objects = _layout(policy, arms, objects)
+    command_type = command_type or Command
+    frames = {f.name: f for f in (skill.frames if skill is not None else [])}
+    seqs = policy.sequences_
+    if max_seconds is None:
+        max_seconds = 3.0 * max(sum(e.duration for e in s) for s in seqs)
+    if max_node_visits is None:
+        max_node_visits = 2 * policy.max_visits() + 1
+    dt = float(world.dt)
+
+    def frame_pose(name: str, obs: Any) -> np.ndarray:
+        if hasattr(world, "frame_pose"):
+            return np.asarray(world.frame_pose(name), dtype=float)
+        if name in frames and frames[name].parent is not None:
+            return frames[name].pose_from(obs.objects[frames[name].parent])
+        if name in obs.objects:
+            return np.asarray(obs.objects[name], dtype=float)
+        raise LfdkitError(f"replay: the world has no frame_pose() and no object {name!r}")
+
+    obs = world.observe()
+    t0 = float(obs.t)
+    observations = [obs]
+    x = observation_features(obs, arms, objects)
+    node = policy.start(x)
+    out = FSARollout(None, [], False, None, 0)
+    visits: Counter = Counter()
+    starts: list[int] = []
+    arms_used: list[str] = []
+    reason, ended, steps = None, False, 0
+    while True:
+        if node == END:
+            ended = True
+            break
+        visits[node] += 1
+        if visits[node] > max_node_visits:
+            reason = "infinite loop"
+            break
+        now = float(obs.t) - t0
+        if now >= max_seconds:
+            reason = "timeout"
+            break
+        ex = policy.choose_exemplar(node, x)
+        name = policy.node_name(node)
+        out.nodes.append((int(node), now))
+        out.names.append(name)
+        out.labels.append(ex.label)
+        out.exemplars.append((ex.demo, ex.index))
+        starts.append(len(observations) - 1)
+        arms_used.append(ex.arm)
+        plan = plan_exemplar(ex, np.asarray(obs.ee_pose[ex.arm], dtype=float),
+                             frame_pose(ex.frame, obs) if ex.shifted else None,
+                             plan_dt=plan_dt, dmp=dmp)
+        n_steps = max(1, int(round(plan.duration / dt)))
+        poses, grips = plan.at(dt * np.arange(1, n_steps + 1))
+        for pose, grip in zip(poses, grips, strict=True):
+            if float(obs.t) - t0 >= max_seconds:
+                reason = "timeout"
+                break
+            obs = world.step(command_type(pose=pose, frame="world", gripper=float(grip),
+                                          arm=ex.arm))
+            steps += 1
+            if record:
+                observations.append(obs)
+            if halt is not None and halt(obs, name):
+                reason = "halted"
+                break
+        if reason is not None:
+            break
+        x = observation_features(obs, arms, objects)
+        node = policy.next_node(node, x)
+    success = reason != "halted" and bool(world.success())
+    if success:
+        reason = None
+    elif ended:
+        reason = "misclassified transition"
+    out.info = {"visits": {policy.node_name(n): c for n, c in visits.items()},
+                "ended": ended, "executor_reason": reason, "hint": None}
+    if reason in ("misclassified transition", "timeout") and hasattr(world, "failure_hint"):
+        hint = world.failure_hint()
+        if hint:
+            out.info["hint"] = reason = str(hint)
+    out.success, out.reason, out.steps = success, reason, steps
+    if record:
+        out.demo = _demo(observations, t0, starts, out.labels, arms_used, frames, skill,
+                         success, reason)
+    return out
+
+
+def _demo(observations, t0, starts, labels, arms_used, frames: dict[str, Frame],
+          skill: Skill | None, success: bool, reason: str | None) -> Demonstration:
+    chans = [o.channels() for o in observations]
+    t = np.array([float(o.t) for o in observations]) - t0
+    keep = np.r_[True, np.diff(t) > 0]
+    index = np.cumsum(keep) - 1  # observation -> sample
+    n = int(keep.sum())
+    segs, events = [], []
+    bounds = [int(index[s]) for s in starts] + [n]
+    for k, label in enumerate(labels):
+        a, b = bounds[k], bounds[k + 1]
+        if b > a:
+            segs.append(Segment(a, b, label, arm=arms_used[k]))
+        if k and arms_used[k] != arms_used[k - 1]:
+            events.append(Event(float(t[keep][a]), "arm_switch", arms_used[k]))
+    declared = [f for f in frames.values() if f.kind != "world" and not (
+        f.kind == "object" and f.name == f.parent and np.allclose(f.offset, tf.IDENTITY))]
+    meta = {"source": "import", "rollout": True, "success": success, "reason": reason}
+    if skill is not None:
+        meta["task"] = skill.task
+    return Demonstration(t[keep], {k: np.stack([c[k] for c in chans])[keep] for k in chans[0]},
+                         events=events, annotations={"replay": segs}, frames=declared,
+                         meta=meta)

@@ -1,0 +1,197 @@
+"""FSA / ASM replay (Niekum et al. 2013, Sec. IV-C) in a kinematic world with a movable box."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lfdkit.data import Demonstration, Segment
+from lfdkit.data import transforms as tf
+from lfdkit.data.frames import Frame
+from lfdkit.data.synthetic import minimum_jerk
+from lfdkit.execute.fsa_replay import FSA_REASONS, plan_exemplar, replay
+from lfdkit.sim.types import Command, Observation
+from lfdkit.structure import ASM, FSA, Skill, exemplars_from_demos
+
+DT = 0.02
+DOWN = np.array([0.0, 1.0, 0.0, 0.0])
+START = np.r_[0.3, -0.2, 0.3, DOWN]
+# the reach ends 5 cm above the box, turned 90 degrees about its z axis
+OFFSET = np.r_[0.0, 0.0, 0.05, tf.compose(np.r_[0, 0, 0, np.cos(np.pi / 4), 0, 0,
+                                                np.sin(np.pi / 4)], np.r_[0, 0, 0, DOWN])[3:]]
+LIFT = np.array([0.3, 0.2, 0.35])
+
+
+def box_pose(x, y, yaw, z=0.0):
+    return np.r_[x, y, z, np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
+
+
+class BoxWorld:
+    """The hand goes exactly where it is commanded; the box stays put."""
+
+    dt = DT
+
+    def __init__(self, box, hint=None):
+        self.box = np.asarray(box, dtype=float)
+        self.ee = START.copy()
+        self.grip = 1.0
+        self.t = 0.0
+        self.reached_box = False
+        self.commands = []
+        self.hint = hint
+
+    def observe(self):
+        return Observation(self.t, {"right": self.ee.copy()}, {"right": self.grip},
+                           {"right": np.zeros(6)}, np.zeros(1), {"box": self.box.copy()})
+
+    def step(self, cmd):
+        assert cmd.arm == "right" and cmd.frame == "world"
+        self.commands.append(cmd)
+        self.ee = np.asarray(cmd.pose, dtype=float).copy()
+        self.grip = cmd.gripper
+        self.t += self.dt
+        goal = tf.compose(self.box, OFFSET)[:3]
+        self.reached_box |= bool(np.linalg.norm(self.ee[:3] - goal) < 0.01)
+        return self.observe()
+
+    def frame_pose(self, name):
+        return self.box.copy() if name == "box" else tf.IDENTITY.copy()
+
+    def success(self):
+        return self.reached_box and bool(np.linalg.norm(self.ee[:3] - LIFT) < 0.01)
+
+    def failure_hint(self):
+        return self.hint
+
+
+def path(a, b, n):
+    """Minimum-jerk poses ``(n, 7)`` from pose ``a`` to pose ``b`` (slerp on its profile)."""
+    s = minimum_jerk(np.zeros(1), np.ones(1), n)[:, 0]
+    q = tf.slerp([0.0, 1.0], np.stack([a[3:], b[3:]]), s)
+    return np.c_[minimum_jerk(a[:3], b[:3], n), q]
+
+
+def teach(box, n1=40, n2=30):
+    reach = path(START, tf.compose(box, OFFSET), n1)
+    lift = path(reach[-1], np.r_[LIFT, reach[-1, 3:]], n2 + 1)[1:]
+    pose = np.concatenate([reach, lift])
+    n = len(pose)
+    grip = np.r_[np.ones(n1), np.linspace(1.0, 0.2, n2)]
+    ch = {"ee_pose/right": pose, "gripper/right": grip, "objects/box": np.tile(box, (n, 1))}
+    demo = Demonstration.from_arrays(np.arange(n) * DT, ch)
+    return demo, [Segment(0, n1, "right:0", "box", arm="right"),
+                  Segment(n1, n, "right:1", "none", arm="right")]
+
+
+@pytest.fixture(scope="module")
+def fsa():
+    taught = [teach(box_pose(0.5, -0.1, 0.0)), teach(box_pose(0.55, 0.0, 0.2))]
+    seqs = exemplars_from_demos([d for d, _ in taught], [s for _, s in taught])
+    return FSA.build(seqs, arms=["right"], objects=["box"])
+
+
+def test_reaches_the_goal_in_a_moved_and_turned_box_frame(fsa):
+    box = box_pose(0.42, 0.12, 0.9)  # moved 12+ cm and turned ~50 degrees from both demos
+    world = BoxWorld(box)
+    r = replay(fsa, world, command_type=Command)
+    assert r.success and r.reason is None, r.reason
+    assert r.labels == ["right:0", "right:1"] and r.names == ["right:0", "right:1"]
+    seg = r.demo.annotations["replay"][0]
+    reached = r.demo.channels["ee_pose/right"][seg.end - 1]
+    goal = tf.compose(box, OFFSET)
+    assert np.linalg.norm(reached[:3] - goal[:3]) < 0.01
+    angle = tf.as_rotation(tf.relative(goal, reached)).magnitude()
+    assert np.degrees(angle) < 2.0
+    # the unshifted lift ends where it was demonstrated, in the world
+    assert np.linalg.norm(r.demo.channels["ee_pose/right"][-1, :3] - LIFT) < 0.01
+    # the gripper followed the exemplar's profile: open while reaching, closing while lifting
+    assert r.demo.channels["gripper/right"][seg.end - 1, 0] == pytest.approx(1.0)
+    assert r.demo.channels["gripper/right"][-1, 0] == pytest.approx(0.2, abs=0.02)
+    # executed at the control rate: one command per world.dt for each exemplar's duration
+    assert r.steps == len(world.commands) == 39 + 29
+    r.demo.validate()
+
+
+def test_plan_knots_every_tenth_of_a_second(fsa):
+    ex = fsa.exemplars(0)[0]
+    plan = plan_exemplar(ex, START, box_pose(0.4, 0.1, 0.3), plan_dt=0.1)
+    assert np.allclose(np.diff(plan.t)[:-1], 0.1) and plan.t[-1] == pytest.approx(ex.duration)
+    assert np.allclose(plan.poses[0], START)
+
+
+def test_skill_round_trip_replays_identically(fsa, tmp_path):
+    skill = Skill("fsa", "box", "right", [Frame.world(), Frame.of_object("box")], {},
+                  fsa.to_dict())
+    back = Skill.load(skill.save(tmp_path / "skill"))
+    runs = []
+    for s in (fsa, back):
+        world = BoxWorld(box_pose(0.45, 0.05, -0.4))
+        runs.append(replay(s, world))
+    assert runs[0].exemplars == runs[1].exemplars
+    assert np.array_equal(runs[0].demo.channels["ee_pose/right"],
+                          runs[1].demo.channels["ee_pose/right"])
+    assert runs[1].demo.meta["task"] == "box"
+
+
+def test_timeout_and_halt_end_with_a_reason(fsa):
+    r = replay(fsa, BoxWorld(box_pose(0.5, 0.0, 0.0)), max_seconds=0.5)
+    assert not r.success and r.reason == "timeout" and r.steps == 25
+    hint = replay(fsa, BoxWorld(box_pose(0.5, 0.0, 0.0), hint="missed grasp"), max_seconds=0.5)
+    assert hint.reason == "missed grasp" and hint.info["executor_reason"] == "timeout"
+    seen = []
+    r = replay(fsa, BoxWorld(box_pose(0.5, 0.0, 0.0)),
+               halt=lambda obs, node: seen.append(node) or len(seen) >= 10)
+    assert r.reason == "halted" and r.steps == 10 and set(seen) == {"right:0"}
+    assert set(FSA_REASONS) >= {"timeout", "halted", "infinite loop",
+                                "misclassified transition"}
+
+
+def test_end_without_success_is_a_misclassified_transition(fsa):
+    world = BoxWorld(box_pose(0.5, 0.0, 0.0))
+    world.success = lambda: False
+    r = replay(fsa, world)
+    assert r.info["ended"] and r.reason == "misclassified transition"
+
+
+def looping_demo():
+    """Approach, then three turns that each lower the box by 1 cm (the screwing pattern)."""
+    above = np.r_[0.5, 0.0, 0.1, DOWN]
+    turned = np.r_[0.5, 0.0, 0.1, 0.0, np.cos(0.5), np.sin(0.5), 0.0]
+    parts, segs, boxes, n = [path(START, above, 30)], [], [], 0
+    segs.append(Segment(0, 30, "right:0", "none", arm="right"))
+    boxes.append(np.tile(box_pose(0.5, 0.0, 0.0), (30, 1)))
+    n = 30
+    for k in range(3):
+        turn = np.concatenate([path(above, turned, 11)[1:], path(turned, above, 11)[1:]])
+        parts.append(turn)
+        segs.append(Segment(n, n + 20, "right:1", "none", arm="right"))
+        z = -0.01 * (k + np.linspace(0, 1, 20))
+        boxes.append(np.c_[np.full(20, 0.5), np.zeros(20), z, np.tile([1.0, 0, 0, 0], (20, 1))])
+        n += 20
+    pose = np.concatenate(parts)
+    ch = {"ee_pose/right": pose, "gripper/right": np.ones(n), "objects/box": np.concatenate(boxes)}
+    return Demonstration.from_arrays(np.arange(n) * DT, ch), segs
+
+
+def test_asm_loops_and_ends_in_infinite_loop():
+    demo, segs = looping_demo()
+    seqs = exemplars_from_demos([demo], [segs])
+    asm = ASM.build(seqs, arms=["right"], objects=["box"])
+    world = BoxWorld(box_pose(0.5, 0.0, 0.0))  # the box never goes down: END never nearest
+    r = replay(asm, world, max_node_visits=5)
+    assert r.reason == "infinite loop" and not r.success
+    assert r.labels == ["right:0"] + ["right:1"] * 5
+    assert r.info["visits"] == {"right:0": 1, "right:1": 6}
+    # the default limit is finite too: the replay never hangs
+    r = replay(asm, BoxWorld(box_pose(0.5, 0.0, 0.0)))
+    assert r.reason == "infinite loop" and r.labels.count("right:1") == 2 * 3 + 1
+
+
+def test_asm_save_load_and_replay(tmp_path):
+    demo, segs = looping_demo()
+    asm = ASM.build(exemplars_from_demos([demo], [segs]), arms=["right"], objects=["box"])
+    skill = Skill("asm", "loop", "right", [Frame.world()], {}, asm.to_dict())
+    back = Skill.load(skill.save(tmp_path / "asm"))
+    a = replay(asm, BoxWorld(box_pose(0.5, 0.0, 0.0)), max_node_visits=3)
+    b = replay(back, BoxWorld(box_pose(0.5, 0.0, 0.0)), max_node_visits=3)
+    assert a.exemplars == b.exemplars and a.reason == b.reason == "infinite loop"
