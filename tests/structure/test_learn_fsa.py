@@ -1,0 +1,34 @@
+"""learn_fsa: a Skill of each Niekum 2013 method from segmented demonstrations."""
+
+import numpy as np
+import pytest
+
+from lfdkit.errors import LfdkitError
+from lfdkit.structure import Skill
+from lfdkit.structure.asm import ASM
+from lfdkit.structure.fsa import FSA
+from lfdkit.structure.learn_fsa import learn_fsa
+
+from .test_exemplar import two_arm_demo
+
+
+@pytest.mark.parametrize("method", ["fsa", "fsa-basic", "asm"])
+def test_learn_each_method_and_round_trip(method, tmp_path):
+    demos, segs = zip(*(two_arm_demo(n) for n in (30, 34, 28)), strict=True)
+    skill = learn_fsa(demos, segs, method=method, arms=["right", "left"], task="toy")
+    assert skill.kind == ("asm" if method == "asm" else "fsa")
+    assert skill.arm == "right,left" and [f.name for f in skill.frames] == ["world", "leg"]
+    back = Skill.load(skill.save(tmp_path / "s"))
+    assert back.meta["method"] == method and back.meta["exemplars"] == 9
+    if method == "asm":
+        assert ASM.from_dict(back.structure).labels_ == ["right:0", "right:1", "left:0"]
+    else:
+        fsa = FSA.from_dict(back.structure)
+        assert fsa.split == (method == "fsa") and len(fsa.nodes_) == 3
+        assert np.array_equal(fsa.transition_matrix()[0], [0, 3, 0, 0, 0])
+
+
+def test_unknown_method():
+    demo, segs = two_arm_demo()
+    with pytest.raises(LfdkitError, match="unknown method"):
+        learn_fsa([demo], [segs], method="hmm")
