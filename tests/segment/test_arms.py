@@ -5,14 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lfdkit.data.demonstration import Demonstration
 from lfdkit.data.segment import Event, Segment
-from lfdkit.data.synthetic import minimum_jerk
+from lfdkit.data.synthetic import bimanual_reach
 from lfdkit.errors import LfdkitError
 from lfdkit.segment.arms import PerArmSegmenter, active_chunks
 from lfdkit.segment.base import Segmenter, register_segmenter
-
-DOWN = np.array([0.0, 1.0, 0.0, 0.0])
 
 
 @register_segmenter("test-gripper-cuts")
@@ -34,30 +31,8 @@ class GripperCuts(Segmenter):
         return [Segment(int(b[i]), int(b[i + 1]), int(g[b[i]])) for i in range(len(b) - 1)]
 
 
-def two_arm_demo(seed: int) -> Demonstration:
-    """Right arm reaches the cube and closes; switch; left arm reaches the cup and closes."""
-    rng = np.random.default_rng(seed)
-    cube = np.array([0.5, -0.1, 0.02]) + rng.uniform(-0.05, 0.05, 3) * [1, 1, 0]
-    cup = np.array([0.5, 0.2, 0.05]) + rng.uniform(-0.05, 0.05, 3) * [1, 1, 0]
-    n1, n2 = 80 + int(rng.integers(0, 20)), 90 + int(rng.integers(0, 20))
-    r0, l0 = np.array([0.3, -0.3, 0.4]), np.array([0.3, 0.3, 0.4])
-    r = np.concatenate([minimum_jerk(r0, cube, n1), np.tile(cube, (30, 1)),
-                        np.tile(cube, (n2 + 30, 1))])
-    lft = np.concatenate([np.tile(l0, (n1 + 30, 1)), minimum_jerk(l0, cup, n2),
-                          np.tile(cup, (30, 1))])
-    n = len(r)
-    gr, gl = np.ones(n), np.ones(n)
-    gr[n1:] = 0.0
-    gl[n1 + 30 + n2:] = 0.0
-    q = np.tile(DOWN, (n, 1))
-    t = np.arange(n) / 100.0
-    ch = {"ee_pose/right": np.c_[r, q], "ee_pose/left": np.c_[lft, q],
-          "gripper/right": gr, "gripper/left": gl,
-          "objects/cube": np.tile(np.r_[cube, 1, 0, 0, 0], (n, 1)),
-          "objects/cup": np.tile(np.r_[cup, 1, 0, 0, 0], (n, 1))}
-    ev = [Event(0.0, "arm_switch", "right"), Event(t[n1 + 30], "arm_switch", "left")]
-    return Demonstration.from_arrays(t, ch, events=ev, task="two_arm", seed=seed,
-                                     source="teacher")
+def two_arm_demo(seed: int):
+    return bimanual_reach(seed)
 
 
 def test_chunks_follow_switches():

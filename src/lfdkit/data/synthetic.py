@@ -4,6 +4,10 @@
 closes the gripper, carries the cube to a random goal, opens the gripper and retreats. The
 cube's pose is recorded; ground-truth segments ("reach", "grasp", "carry", "release",
 "retreat") are annotated with their frames. Sampled at ``hz``.
+
+``bimanual_reach(seed)``: two arms; the right arm reaches a cube and closes its gripper, an
+``arm_switch`` event, then the left arm reaches a cup and closes (ground truth "reach cube",
+"grasp cube", "reach cup", "grasp cup").
 """
 
 from __future__ import annotations
@@ -11,9 +15,9 @@ from __future__ import annotations
 import numpy as np
 
 from lfdkit.data.demonstration import Demonstration
-from lfdkit.data.segment import Segment
+from lfdkit.data.segment import Event, Segment
 
-__all__ = ["minimum_jerk", "pick_and_place"]
+__all__ = ["bimanual_reach", "minimum_jerk", "pick_and_place"]
 
 
 def minimum_jerk(start: np.ndarray, goal: np.ndarray, n: int) -> np.ndarray:
@@ -62,3 +66,36 @@ def pick_and_place(seed: int, hz: float = 100.0) -> Demonstration:
          "wrench/right": np.zeros((n, 6)), "objects/cube": cube_pose,
          "objects/target": target_pose},
         task="pick_and_place", seed=seed, source="teacher", annotations=segs)
+
+
+def bimanual_reach(seed: int, hz: float = 100.0) -> Demonstration:
+    """One synthetic two-arm demo with an arm switch (see the module docstring)."""
+    rng = np.random.default_rng(seed)
+    cube = np.array([0.5, -0.1, 0.02]) + rng.uniform(-0.05, 0.05, 3) * [1, 1, 0]
+    cup = np.array([0.5, 0.2, 0.05]) + rng.uniform(-0.05, 0.05, 3) * [1, 1, 0]
+    n1, n2 = 80 + int(rng.integers(0, 20)), 90 + int(rng.integers(0, 20))
+    hold = 30
+    r0, l0 = np.array([0.3, -0.3, 0.4]), np.array([0.3, 0.3, 0.4])
+    r = np.concatenate([minimum_jerk(r0, cube, n1), np.tile(cube, (hold + n2 + hold, 1))])
+    left = np.concatenate([np.tile(l0, (n1 + hold, 1)), minimum_jerk(l0, cup, n2),
+                           np.tile(cup, (hold, 1))])
+    n = len(r)
+    r = r + rng.normal(0.0, 2e-4, r.shape)
+    left = left + rng.normal(0.0, 2e-4, left.shape)
+    gr, gl = np.ones(n), np.ones(n)
+    gr[n1:] = 0.0
+    gl[n1 + hold + n2:] = 0.0
+    q = np.tile([0.0, 1.0, 0.0, 0.0], (n, 1))
+    t = np.arange(n) / hz
+    switch = n1 + hold
+    segs = [Segment(0, n1, "reach cube", "cube", arm="right"),
+            Segment(n1, switch, "grasp cube", "cube", arm="right"),
+            Segment(switch, switch + n2, "reach cup", "cup", arm="left"),
+            Segment(switch + n2, n, "grasp cup", "cup", arm="left")]
+    ch = {"ee_pose/right": np.c_[r, q], "ee_pose/left": np.c_[left, q],
+          "gripper/right": gr, "gripper/left": gl,
+          "objects/cube": np.tile(np.r_[cube, 1, 0, 0, 0], (n, 1)),
+          "objects/cup": np.tile(np.r_[cup, 1, 0, 0, 0], (n, 1))}
+    ev = [Event(0.0, "arm_switch", "right"), Event(float(t[switch]), "arm_switch", "left")]
+    return Demonstration.from_arrays(t, ch, events=ev, task="bimanual_reach", seed=seed,
+                                     source="teacher", annotations=segs)

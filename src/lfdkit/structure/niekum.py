@@ -1,0 +1,140 @@
+"""Learning a skill the way Niekum et al. (2013) do: segment, assign frames, build the structure.
+
+``learn_niekum(demos, method)`` runs the pipeline of Sec. IV from unsegmented demonstrations:
+
+1. segmentation per arm with breaks at arm switches (:class:`lfdkit.segment.arms.
+   PerArmSegmenter`, BP-AR-HMM inside by default), or the demos' ground truth
+   (``segmenter="truth"``: an upper bound that isolates the structure from segmentation errors);
+2. coordinate-frame assignment of every motion category (inside the per-arm segmenter);
+3. exemplars (:func:`lfdkit.structure.exemplar.exemplars_from_demos`) and the structure:
+   ``"fsa"`` (FSA with semantic splitting, "FSA-split"), ``"fsa-basic"`` (no splitting) or
+   ``"asm"`` (associative skill memories). "FSA-IC" is ``"fsa"`` learned from demos plus
+   corrections (:mod:`lfdkit.execute.corrections`).
+
+Everything is re-learned from scratch each time (the paper re-segments all data after a
+correction), and the result depends only on the demos and ``random_state``.
+
+>>> from lfdkit.data.synthetic import bimanual_reach
+>>> skill = learn_niekum([bimanual_reach(s) for s in range(3)], "fsa", segmenter="truth")
+>>> skill.kind, skill.meta["n_nodes"], skill.meta["segmentation"]["labels"]
+('fsa', 4, ['left:grasp cup', 'left:reach cup', 'right:grasp cube', 'right:reach cube'])
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from lfdkit._version import __version__
+from lfdkit.data.demonstration import Demonstration
+from lfdkit.data.segment import Segment
+from lfdkit.errors import LfdkitError
+from lfdkit.segment.arms import PerArmSegmenter
+from lfdkit.segment.base import Segmentation
+from lfdkit.structure.asm import ASM
+from lfdkit.structure.exemplar import exemplars_from_demos
+from lfdkit.structure.fsa import FSA
+from lfdkit.structure.skill import Skill
+
+__all__ = ["METHODS", "BPARHMM_DEFAULTS", "learn_niekum", "segment_niekum"]
+
+METHODS = ("fsa", "fsa-basic", "asm")
+"""Structures of Niekum et al. (2013): FSA with splitting, FSA without, ASM."""
+
+BPARHMM_DEFAULTS: dict[str, Any] = {"n_iter": 300, "n_chains": 1, "kappa": 50.0}
+"""BP-AR-HMM settings for the per-arm segmentation (at ``every = 5``, i.e. 20 Hz)."""
+
+
+def _truth(demos: Sequence[Demonstration]) -> Segmentation:
+    segs = []
+    for i, d in enumerate(demos):
+        if not d.truth:
+            raise LfdkitError(f"demo {d.name or i!r}: no ground-truth annotations for "
+                              "segmenter='truth'")
+        segs.append([Segment(**{**s.__dict__, "label": f"{s.arm}:{s.label}",
+                                "frame": s.frame or "none"}) for s in d.truth])
+    return Segmentation("truth", [d.name or f"demo_{i}" for i, d in enumerate(demos)], segs)
+
+
+def segment_niekum(demos: Sequence[Demonstration], *, segmenter: str = "bparhmm",
+                   params: dict[str, Any] | None = None, every: int = 5,
+                   random_state: int | None = 0) -> Segmentation:
+    """Segments with motion categories ``"<arm>:<mode>"`` and frames (module docstring)."""
+    demos = list(demos)
+    if segmenter == "truth":
+        return _truth(demos)
+    p = dict(BPARHMM_DEFAULTS if segmenter == "bparhmm" else {})
+    p.update(params or {})
+    return PerArmSegmenter(method=segmenter, params=p, every=every,
+                           random_state=random_state).fit_segment(demos)
+
+
+def learn_niekum(demos: Sequence[Demonstration], method: str = "fsa", *,
+                 segmenter: str = "bparhmm", params: dict[str, Any] | None = None,
+                 every: int = 5, classifier: str = "knn", random_state: int | None = 0,
+                 segmentation: Segmentation | None = None,
+                 progress: Callable[[str], None] | None = None) -> Skill:
+    """A skill of kind "fsa" or "asm" learned from ``demos`` (module docstring).
+
+    Parameters
+    ----------
+    demos : the demonstrations (and corrections), unsegmented.
+    method : one of :data:`METHODS`.
+    segmenter : inner segmenter of the per-arm segmentation ("bparhmm"), or "truth".
+    params : its parameters (over :data:`BPARHMM_DEFAULTS` for BP-AR-HMM).
+    every : segment every ``every``-th sample.
+    classifier : the FSA's transition classifier ("knn": the paper's nearest neighbour).
+    segmentation : reuse this segmentation instead of segmenting (one fit for several methods).
+    progress : called with a line of text at each stage.
+    """
+    if method not in METHODS:
+        raise LfdkitError(f"unknown method {method!r}; use one of {METHODS}")
+    demos = list(demos)
+    if not demos:
+        raise LfdkitError("learning needs at least one demonstration")
+    say = progress or (lambda _msg: None)
+    if segmentation is None:
+        say(f"segmenting {len(demos)} demos ({segmenter}, per arm)")
+        segmentation = segment_niekum(demos, segmenter=segmenter, params=params, every=every,
+                                      random_state=random_state)
+    arms = sorted({a for d in demos for a in d.arms})
+    objects = sorted({o for d in demos for o in d.objects})
+    seqs = exemplars_from_demos(demos, segmentation.segments, arms=arms, objects=objects)
+    say(f"building {method} from {sum(len(s) for s in seqs)} exemplars")
+    if method == "asm":
+        policy: FSA | ASM = ASM().fit(seqs, arms=arms, objects=objects)
+        n_nodes = len({e.label for s in seqs for e in s})
+    else:
+        policy = FSA(split=method == "fsa", classifier=classifier,
+                     random_state=random_state).fit(seqs, arms=arms, objects=objects)
+        n_nodes = len(policy.nodes_)
+    tasks = {d.task for d in demos}
+    if len(tasks) != 1:
+        raise LfdkitError(f"demos of several tasks: {sorted(map(str, tasks))}")
+    frames = {}
+    for d in demos:
+        frames.update(d.frames)
+    labels = sorted({str(s.label) for segs in segmentation.segments for s in segs})
+    meta = {
+        "method": method, "segmenter": segmenter, "every": every, "classifier": classifier,
+        "random_state": random_state, "lfdkit_version": __version__, "n_nodes": n_nodes,
+        "demo_seeds": [d.meta.get("seed") for d in demos],
+        "demo_sources": [d.source for d in demos],
+        "layouts": [d.meta.get("layout", {}).get("family") if isinstance(
+            d.meta.get("layout"), dict) else None for d in demos],
+        "segmentation": {"labels": labels,
+                         "frames": {k: v for k, v in segmentation.info.get("frames", {}).items()}
+                         if segmentation.info.get("frames") else
+                         {str(s.label): s.frame for segs in segmentation.segments for s in segs},
+                         "per_demo": [[str(s.label) for s in segs]
+                                      for segs in segmentation.segments]},
+    }
+    if method == "fsa":
+        meta["splits"] = [dict(s) for s in getattr(policy, "splits_", [])]
+    return Skill(policy_kind(method), tasks.pop() or "unknown", arms[0],
+                 list(frames.values()), {}, policy.to_dict(), meta)
+
+
+def policy_kind(method: str) -> str:
+    """The :class:`Skill` kind of a method."""
+    return "asm" if method == "asm" else "fsa"
