@@ -110,6 +110,7 @@ def test_reaches_the_goal_in_a_moved_and_turned_box_frame(fsa):
     # executed at the control rate: one command per world.dt for each exemplar's duration
     assert r.steps == len(world.commands) == 39 + 29
     r.demo.validate()
+    assert r.demo.meta["initial_arm"] == "right" and r.demo.meta["rollout"]
 
 
 def test_plan_knots_every_tenth_of_a_second(fsa):
@@ -195,3 +196,52 @@ def test_asm_save_load_and_replay(tmp_path):
     a = replay(asm, BoxWorld(box_pose(0.5, 0.0, 0.0)), max_node_visits=3)
     b = replay(back, BoxWorld(box_pose(0.5, 0.0, 0.0)), max_node_visits=3)
     assert a.exemplars == b.exemplars and a.reason == b.reason == "infinite loop"
+
+
+LEFT_START = np.r_[0.3, 0.3, 0.3, DOWN]
+LEFT_GOAL = np.r_[0.4, 0.3, 0.2, DOWN]
+
+
+class TwoArmWorld(BoxWorld):
+    """BoxWorld with a left arm: each arm goes where it is commanded, else holds."""
+
+    def __init__(self, box):
+        super().__init__(box)
+        self.left = LEFT_START.copy()
+
+    def observe(self):
+        o = super().observe()
+        return Observation(o.t, {**o.ee_pose, "left": self.left.copy()},
+                           {**o.gripper, "left": 1.0}, {**o.wrench, "left": np.zeros(6)},
+                           o.joints, o.objects)
+
+    def step(self, cmd):
+        if cmd.arm == "left":
+            self.commands.append(cmd)
+            self.left = np.asarray(cmd.pose, dtype=float).copy()
+            self.t += self.dt
+            return self.observe()
+        return super().step(cmd)
+
+
+def test_two_arms_only_the_active_arm_is_commanded():
+    demos, segs = [], []
+    for box in (box_pose(0.5, -0.1, 0.0), box_pose(0.55, 0.0, 0.2)):
+        d, s = teach(box)
+        n = len(d)
+        left = np.concatenate([np.tile(LEFT_START, (n, 1)), path(LEFT_START, LEFT_GOAL, 25)])
+        ch = {k: np.concatenate([v, np.tile(v[-1], (25, 1))]) for k, v in d.channels.items()}
+        ch["ee_pose/left"], ch["gripper/left"] = left, np.ones(n + 25)
+        demos.append(Demonstration.from_arrays(np.arange(n + 25) * DT, ch))
+        segs.append([*s, Segment(n, n + 25, "left:0", "torso", arm="left")])
+    fsa = FSA.build(exemplars_from_demos(demos, segs), arms=["left", "right"], objects=["box"])
+    world = TwoArmWorld(box_pose(0.45, 0.05, 0.5))
+    r = replay(fsa, world, arms=["left", "right"])
+    assert r.labels == ["right:0", "right:1", "left:0"]
+    arms = [c.arm for c in world.commands]
+    assert arms == ["right"] * (39 + 29) + ["left"] * 24
+    right = r.demo.channels["ee_pose/right"]
+    assert np.array_equal(right[-1], right[39 + 29])  # the right arm held while the left moved
+    assert np.linalg.norm(r.demo.channels["ee_pose/left"][-1, :3] - LEFT_GOAL[:3]) < 0.01
+    assert [e.kind for e in r.demo.events] == ["arm_switch"] and r.demo.events[0].arm == "left"
+    r.demo.validate()

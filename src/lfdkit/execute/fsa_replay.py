@@ -303,6 +303,8 @@ def _demo(observations, t0, starts, labels, arms_used, frames: dict[str, Frame],
     declared = [f for f in frames.values() if f.kind != "world" and not (
         f.kind == "object" and f.name == f.parent and np.allclose(f.offset, tf.IDENTITY))]
     meta = {"source": "import", "rollout": True, "success": success, "reason": reason}
+    if arms_used:
+        meta["initial_arm"] = arms_used[0]  # the arm active before the first arm_switch
     if skill is not None:
         meta["task"] = skill.task
     return Demonstration(t[keep], {k: np.stack([c[k] for c in chans])[keep] for k in chans[0]},
