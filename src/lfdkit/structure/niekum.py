@@ -16,7 +16,7 @@ correction), and the result depends only on the demos and ``random_state``.
 
 >>> from lfdkit.data.synthetic import bimanual_reach
 >>> skill = learn_niekum([bimanual_reach(s) for s in range(3)], "fsa", segmenter="truth")
->>> skill.kind, skill.meta["n_nodes"], skill.meta["segmentation"]["labels"]
+>>> skill.kind, skill.meta["nodes"], skill.meta["segmentation"]["labels"]
 ('fsa', 4, ['left:grasp cup', 'left:reach cup', 'right:grasp cube', 'right:reach cube'])
 """
 
@@ -25,21 +25,16 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from lfdkit._version import __version__
 from lfdkit.data.demonstration import Demonstration
 from lfdkit.data.segment import Segment
 from lfdkit.errors import LfdkitError
 from lfdkit.segment.arms import PerArmSegmenter
 from lfdkit.segment.base import Segmentation
-from lfdkit.structure.asm import ASM
-from lfdkit.structure.exemplar import exemplars_from_demos
-from lfdkit.structure.fsa import FSA
+from lfdkit.structure.learn_fsa import METHODS, learn_fsa
 from lfdkit.structure.skill import Skill
 
 __all__ = ["METHODS", "BPARHMM_DEFAULTS", "learn_niekum", "segment_niekum"]
 
-METHODS = ("fsa", "fsa-basic", "asm")
-"""Structures of Niekum et al. (2013): FSA with splitting, FSA without, ASM."""
 
 BPARHMM_DEFAULTS: dict[str, Any] = {"n_iter": 300, "n_chains": 1, "kappa": 50.0}
 """BP-AR-HMM settings for the per-arm segmentation (at ``every = 5``, i.e. 20 Hz)."""
@@ -99,40 +94,26 @@ def learn_niekum(demos: Sequence[Demonstration], method: str = "fsa", *,
                                       random_state=random_state)
     arms = sorted({a for d in demos for a in d.arms})
     objects = sorted({o for d in demos for o in d.objects})
-    seqs = exemplars_from_demos(demos, segmentation.segments, arms=arms, objects=objects)
-    say(f"building {method} from {sum(len(s) for s in seqs)} exemplars")
-    if method == "asm":
-        policy: FSA | ASM = ASM().fit(seqs, arms=arms, objects=objects)
-        n_nodes = len({e.label for s in seqs for e in s})
-    else:
-        policy = FSA(split=method == "fsa", classifier=classifier,
-                     random_state=random_state).fit(seqs, arms=arms, objects=objects)
-        n_nodes = len(policy.nodes_)
     tasks = {d.task for d in demos}
     if len(tasks) != 1:
         raise LfdkitError(f"demos of several tasks: {sorted(map(str, tasks))}")
-    frames = {}
-    for d in demos:
-        frames.update(d.frames)
     labels = sorted({str(s.label) for segs in segmentation.segments for s in segs})
+    frames = segmentation.info.get("frames") or {
+        str(s.label): s.frame for segs in segmentation.segments for s in segs}
     meta = {
-        "method": method, "segmenter": segmenter, "every": every, "classifier": classifier,
-        "random_state": random_state, "lfdkit_version": __version__, "n_nodes": n_nodes,
-        "demo_seeds": [d.meta.get("seed") for d in demos],
+        "segmenter": segmenter, "every": every, "classifier": classifier,
+        "random_state": random_state,
         "demo_sources": [d.source for d in demos],
-        "layouts": [d.meta.get("layout", {}).get("family") if isinstance(
-            d.meta.get("layout"), dict) else None for d in demos],
-        "segmentation": {"labels": labels,
-                         "frames": {k: v for k, v in segmentation.info.get("frames", {}).items()}
-                         if segmentation.info.get("frames") else
-                         {str(s.label): s.frame for segs in segmentation.segments for s in segs},
+        "layouts": [d.meta["layout"].get("family") if isinstance(d.meta.get("layout"), dict)
+                    else None for d in demos],
+        "segmentation": {"labels": labels, "frames": dict(frames),
                          "per_demo": [[str(s.label) for s in segs]
                                       for segs in segmentation.segments]},
     }
-    if method == "fsa":
-        meta["splits"] = [dict(s) for s in getattr(policy, "splits_", [])]
-    return Skill(policy_kind(method), tasks.pop() or "unknown", arms[0],
-                 list(frames.values()), {}, policy.to_dict(), meta)
+    say(f"building {method} from {sum(len(s) for s in segmentation.segments)} segments")
+    return learn_fsa(demos, segmentation.segments, method=method, task=tasks.pop(), arms=arms,
+                     objects=objects, classifier=classifier, random_state=random_state,
+                     meta=meta)
 
 
 def policy_kind(method: str) -> str:
