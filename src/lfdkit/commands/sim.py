@@ -31,7 +31,10 @@ def teach(task: str = typer.Argument(..., help="Task name (see `lfdkit tasks`)."
           seed: int = typer.Option(0, "--seed", help="Seed of the first demonstration; "
                                    "demo k uses seed + k."),
           out: Path = typer.Option(..., "-o", "--output", help="HDF5 file to append to."),
-          hz: float = typer.Option(100.0, "--hz", help="Recording rate, Hz.")) -> None:
+          hz: float = typer.Option(100.0, "--hz", help="Recording rate, Hz."),
+          family: str | None = typer.Option(None, "--family", help="Layout family, for tasks "
+                                            "that have them (table_leg: straight, far, "
+                                            "difficult).")) -> None:
     """Record N scripted teacher demonstrations of TASK; append the successful ones."""
     from tqdm import tqdm
 
@@ -42,7 +45,7 @@ def teach(task: str = typer.Argument(..., help="Task name (see `lfdkit tasks`)."
 
     if n < 1:
         raise LfdkitError(f"-n must be at least 1, got {n}")
-    sim_task = make_task(task)
+    sim_task = make_task(task, **({"family": family} if family is not None else {}))
     store = DemoStore(out)
     ok, failed = 0, []
     for k in tqdm(range(n), desc=f"teach {task}", unit="demo"):
@@ -52,7 +55,8 @@ def teach(task: str = typer.Argument(..., help="Task name (see `lfdkit tasks`)."
             ok += 1
         else:
             failed.append(seed + k)
-    msg = f"{ok} of {n} demonstrations of {task} succeeded; appended to {out}"
+    what = task if family is None else f"{task} ({family})"
+    msg = f"{ok} of {n} demonstrations of {what} succeeded; appended to {out}"
     if failed:
         msg += f" (failed seeds, not stored: {failed})"
     typer.echo(msg)

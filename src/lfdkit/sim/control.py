@@ -79,6 +79,7 @@ class OperationalSpaceController:
         self.gains = gains or Gains()
         self.posture = np.array(HOME if posture is None else posture, dtype=float)
         self.site = model.site(names.ee).id
+        self.base = model.body(f"{names.prefix}link0").pos.copy()   # the arm's base, world
         jids = [model.joint(j).id for j in names.joints]
         self.dofs = np.array([model.jnt_dofadr[j] for j in jids])
         self.qadr = np.array([model.jnt_qposadr[j] for j in jids])
@@ -141,7 +142,7 @@ class OperationalSpaceController:
         Nt = np.eye(7) - J.T @ (Minv_Jt @ lam).T
         q0 = data.qpos[self.qadr].copy()
         posture = self.posture.copy()
-        posture[0] = np.arctan2(pos[1], pos[0])          # face the target
+        posture[0] = np.arctan2(pos[1] - self.base[1], pos[0] - self.base[0])  # face the target
         NtM = Nt @ M
         tau0 = J.T @ F0 + NtM @ (g.kp_null * (posture - q0))
         K = -J.T @ (lamP * self._kp) @ J - g.kp_null * NtM

@@ -94,7 +94,9 @@ def render_demo(demo: Any, width: int = 640, height: int = 480, camera: str = "f
     if task_name is None or seed is None:
         raise RenderError(f"demo {demo.name!r} has no task/seed in its meta; only simulated "
                           "demonstrations can be rendered")
-    task = make_task(str(task_name))
+    layout = demo.meta.get("layout") or {}
+    family = layout.get("family") if isinstance(layout, dict) else None
+    task = make_task(str(task_name), **({"family": family} if family else {}))
     task.reset(int(seed))
     m, d = task.model, task.data
     try:

@@ -29,14 +29,14 @@ import numpy as np
 
 from lfdkit.data import transforms as tf
 from lfdkit.data.demonstration import TRUTH, Demonstration
-from lfdkit.data.segment import Segment
+from lfdkit.data.segment import Event, Segment
 from lfdkit.errors import LfdkitError
 from lfdkit.sim import _pose
 from lfdkit.sim.control import rotation_error
 from lfdkit.sim.tasks.base import Task
-from lfdkit.sim.types import Command
+from lfdkit.sim.types import Command, Observation
 
-__all__ = ["Style", "Teacher", "min_jerk", "teach"]
+__all__ = ["Style", "Teacher", "correct", "min_jerk", "teach"]
 
 POSITION3 = ("position", "position", "position")
 
@@ -89,11 +89,15 @@ class Teacher:
     W_NOMINAL = 1.2
 
     def __init__(self, task: Task, seed: int, record_hz: float = 100.0,
-                 arm: str = "right") -> None:
+                 arm: str | None = None) -> None:
         k = round(task.control_hz / record_hz)
         if k < 1 or abs(k * record_hz - task.control_hz) > 1e-6:
             raise LfdkitError(f"record_hz {record_hz} must divide the control rate "
                               f"{task.control_hz:g} Hz")
+        if arm is None:
+            arm = "right" if "right" in task.arms else task.arms[0]
+        if arm not in task.arms:
+            raise LfdkitError(f"task {task.name!r} has no arm {arm!r}; it has {list(task.arms)}")
         self.task, self.seed, self.arm, self._every = task, int(seed), arm, k
         self.record_hz = float(record_hz)
         self.rng = np.random.default_rng([self.seed, 7919])
@@ -106,13 +110,70 @@ class Teacher:
         self.pose = np.zeros(7)
         self.opening = 1.0
         self.grip_force = 20.0
+        self.events: list[Event] = []
+        self._force: np.ndarray | None = None
+        self._arms: dict[str, tuple[np.ndarray, float, float]] = {}
 
     # --------------------------------------------------------------- recording
     def start(self) -> None:
+        """Reset the task to the layout of ``seed`` and start recording."""
         obs = self.task.reset(self.seed)
-        self.pose = obs.ee_pose[self.arm].copy()
-        self.opening = 1.0
+        self._begin(obs)
+
+    def resume(self) -> None:
+        """Start recording from the task's *current* state, without a reset (for a correction
+        after a robot's rollout): each arm's pose and gripper are taken from now."""
+        self.task._require_reset()
+        self._begin(self.task.observe())
+
+    def _begin(self, obs: Observation) -> None:
+        self._arms = {}
+        for a in self.task.arms:
+            opening = float(getattr(self.task, "_target", {}).get(a, {}).get("grip",
+                                                                           obs.gripper[a]))
+            force = float(getattr(self.task, "_target", {}).get(a, {}).get("grip_force", 20.0))
+            self._arms[a] = (obs.ee_pose[a].copy(), opening, force)
+        self.pose, self.opening, self.grip_force = (x.copy() if isinstance(x, np.ndarray) else x
+                                                    for x in self._arms[self.arm])
         self._rows = [obs.channels()]
+        self._segments, self._open, self.events, self._n_steps = [], None, [], 0
+
+    @property
+    def time(self) -> float:
+        """Time on the recording's clock, s (that of the next recorded sample)."""
+        return len(self._rows) / self.record_hz if self._rows else 0.0
+
+    def event(self, kind: str, arm: str | None = None, **data: object) -> None:
+        """Record an :class:`Event` now (``time`` of the last recorded sample)."""
+        t = max(0, len(self._rows) - 1) / self.record_hz
+        self.events.append(Event(t, kind, arm, dict(data)))
+
+    def switch_arm(self, arm: str) -> None:
+        """Make ``arm`` the active arm (records an ``arm_switch`` event); the other arm keeps
+        holding its last target (its feed-forward velocity is zeroed by one holding step)."""
+        if arm not in self.task.arms:
+            raise LfdkitError(f"task {self.task.name!r} has no arm {arm!r}; it has "
+                              f"{list(self.task.arms)}")
+        if arm == self.arm:
+            return
+        if self._open is not None:
+            self._hold(self.task.dt, self._open[1], self._open[2], self._force)
+        self._arms[self.arm] = (self.pose.copy(), self.opening, self.grip_force)
+        self._close_segment()
+        self.arm = arm
+        pose, self.opening, self.grip_force = self._arms[arm]
+        self.pose = pose.copy()
+        self._force = None
+        self.events.append(Event(len(self._rows) / self.record_hz, "arm_switch", arm=arm))
+
+    def _close_segment(self) -> None:
+        n = len(self._rows)
+        if self._open is not None and n > self._open[3]:
+            lab, fr, ctl, start = self._open
+            self._segments.append(Segment(start, n, lab, fr, ctl, arm=self.arm))
+            self._open = None
+        elif self._open is not None:
+            self._open = None
 
     def _segment(self, label: str, frame: str, control: tuple[str, ...]) -> None:
         key = (label, frame, tuple(control))
@@ -120,7 +181,7 @@ class Teacher:
             return
         n = len(self._rows)
         if self._open is None:
-            self._open = (*key, 0)
+            self._open = (*key, self._segments[-1].end if self._segments else 0)
             return
         lab, fr, ctl, start = self._open
         if n > start:
@@ -140,6 +201,7 @@ class Teacher:
                                                           R.T @ world_vel[3:]])
         cmd = Command(pose=local, frame=frame, velocity=vel, control=control, force=force,
                       gripper=self.opening, gripper_force=self.grip_force, arm=self.arm)
+        self._force = force
         obs = self.task.step(cmd)
         self._n_steps += 1
         if self._n_steps % self._every == 0:
@@ -254,20 +316,18 @@ class Teacher:
         self._command(new, vel * float(feedforward), frame, tuple(control), force)
         self.pose = new
 
-    def finish(self) -> Demonstration:
-        """Close the last segment and build the demonstration."""
+    def finish(self, source: str = "teacher") -> Demonstration:
+        """Close the last segment and build the demonstration (``source``: "teacher" or
+        "correction")."""
+        self._close_segment()
         n = len(self._rows)
-        if self._open is not None and n > self._open[3]:
-            lab, fr, ctl, start = self._open
-            self._segments.append(Segment(start, n, lab, fr, ctl, arm=self.arm))
-        self._open = None
         keys = list(self._rows[0])
         channels = {k: np.stack([r[k] for r in self._rows]) for k in keys}
         t = np.arange(n) / self.record_hz
         frames = list(self.task.extra_frames().values())
         return Demonstration.from_arrays(
-            t, channels, task=self.task.name, seed=self.seed, source="teacher",
-            annotations={TRUTH: list(self._segments)}, frames=frames,
+            t, channels, task=self.task.name, seed=self.seed, source=source,
+            annotations={TRUTH: list(self._segments)}, frames=frames, events=list(self.events),
             layout=_jsonable(self.task.layout), record_hz=self.record_hz,
             success=bool(self.task.success()))
 
@@ -295,4 +355,26 @@ def teach(task: Task | str, seed: int, record_hz: float = 100.0) -> tuple[Demons
     task.demonstrate(teacher)
     teacher.wait(0.3)
     demo = teacher.finish()
+    return demo, bool(demo.meta["success"])
+
+
+def correct(task: Task, seed: int, record_hz: float = 100.0) -> tuple[Demonstration, bool]:
+    """The teacher takes over ``task`` from its current state (no reset: e.g. after a robot's
+    rollout that missed a grasp or stalled) and demonstrates the rest: ``(demo, succeeded)``.
+
+    The demonstration has ``meta["source"] == "correction"``, an event ``correction_start`` at
+    t = 0 and ground-truth annotations like a teacher demo; ``seed`` draws the teacher's style.
+    Needs a task whose script is *reactive* (it looks at the state and does what remains;
+    ``Task.reactive``), else raises :class:`LfdkitError`.
+    """
+    if not getattr(task, "reactive", False):
+        raise LfdkitError(f"task {task.name!r} has no reactive teacher script: the teacher can "
+                          "only demonstrate it from its reset, not take over (corrections need "
+                          "a reactive task such as table_leg)")
+    teacher = Teacher(task, seed, record_hz)
+    teacher.resume()
+    teacher.events.append(Event(0.0, "correction_start", arm=teacher.arm))
+    task.demonstrate(teacher)
+    teacher.wait(0.3)
+    demo = teacher.finish(source="correction")
     return demo, bool(demo.meta["success"])

@@ -91,6 +91,8 @@ class Task:
     description: ClassVar[str] = ""
     objects: ClassVar[tuple[str, ...]] = ()
     arms: ClassVar[tuple[str, ...]] = ("right",)
+    arm_bases: ClassVar[dict[str, tuple[float, float, float]]] = {}
+    """Arm name -> base position (m, world); an arm not named here stands at the origin."""
 
     def __init__(self, control_hz: float = 100.0, timestep: float = 0.002,
                  wrench_cutoff: float = 15.0) -> None:
@@ -159,7 +161,8 @@ class Task:
         """Build the layout drawn from ``seed`` and return the first observation."""
         self.seed = int(seed)
         rng = np.random.default_rng(self.seed)
-        spec = scene_spec({a: (0.0, 0.0, 0.0) for a in self.arms}, self.timestep)
+        spec = scene_spec({a: tuple(self.arm_bases.get(a, (0.0, 0.0, 0.0))) for a in self.arms},
+                          self.timestep)
         self.layout = {}
         self.build(spec, rng)
         self.model = spec.compile()
@@ -219,6 +222,8 @@ class Task:
             return np.concatenate([d.xpos[b], d.xquat[b]])
         if name in getattr(self, "_extra", {}):
             fr = self._extra[name]
+            if fr.parent is None:                  # a fixed frame (the torso)
+                return np.asarray(fr.offset, dtype=float).copy()
             return _pose.compose(self.frame_pose(fr.parent), np.asarray(fr.offset))
         raise LfdkitError(f"unknown frame {name!r}; this task has {list(self.frames())}")
 
