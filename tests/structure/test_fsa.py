@@ -262,3 +262,12 @@ def test_hand_edited_fsa_fails_naming_the_field(edit, field, tmp_path):
     (path / "skill.json").write_text(json.dumps(doc))
     with pytest.raises(SkillError, match=re.escape(f"field {field!r}")):
         Skill.load(path)
+
+
+def test_rebuild_is_deterministic_and_summarised():
+    spec = [["A", ("X", "f1"), "Y"], ["B", ("X", "f2"), "Y"], ["C", ("X", "f3"), "Z"]] * 2
+    a, b = build(spec, classifier="logistic"), build(spec, classifier="logistic")
+    equal(a.to_dict(), b.to_dict())
+    text = a.summary()
+    assert text.splitlines()[0] == "START -> A (2), B (2), C (2)"
+    assert "split X by frames+successors" in text

@@ -355,6 +355,22 @@ class FSA:
         d = [float(np.linalg.norm(e.first_obs - np.asarray(x, dtype=float))) for e in ex]
         return ex[int(np.argmin(d))]
 
+    def summary(self) -> str:
+        """One line per node: name, frames, exemplar count, successors with counts."""
+        lines = []
+        for n in [START, *range(len(self.nodes_))]:
+            succ = ", ".join(f"{self.node_name(j)} ({self.edges_[(n, j)]})"
+                             for j in self.successors(n))
+            head = "START" if n == START else (
+                f"{n:>2} {self.node_name(n)} [{', '.join(self.frames(n))}] "
+                f"x{len(self.exemplars(n))}")
+            lines.append(f"{head} -> {succ}")
+        for sp in self.splits_:
+            lines.append(f"split {sp['name']} by {'+'.join(sp['criteria'])}: parents "
+                         f"{[self.node_name(p) for p in sp['p_in']]} | "
+                         f"{[self.node_name(p) for p in sp['p_out']]}")
+        return "\n".join(lines)
+
     def unsplit(self) -> FSA:
         """The same exemplars as an FSA without splitting (for "before" drawings)."""
         return FSA(split=False, classifier=self.classifier, n_neighbors=self.n_neighbors,
