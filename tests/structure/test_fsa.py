@@ -271,3 +271,20 @@ def test_rebuild_is_deterministic_and_summarised():
     text = a.summary()
     assert text.splitlines()[0] == "START -> A (2), B (2), C (2)"
     assert "split X by frames+successors" in text
+
+
+def test_enumerates_every_split_of_the_parents():
+    from lfdkit.structure import fsa as fsa_mod
+
+    spec = [[p, "X", "Y"] for p in "ABCD"]
+    basic = build(spec, split=False)
+    cands = split_candidates(basic.sequences_, basic.assignment_, 1)
+    assert len(cands) == 2 ** 3 - 1
+    parents = set(basic.predecessors(1))
+    seen = {frozenset(c.p_in) for c in cands} | {frozenset(c.p_out) for c in cands}
+    assert len(seen) == 2 * len(cands) and all(set(c.p_in) | set(c.p_out) == parents
+                                               for c in cands)
+    assert cands[0].p_in == (0,)  # the lowest-id parent alone first
+    many = [[f"P{k}", "X", "Y"] for k in range(fsa_mod.MAX_PARENTS + 1)]
+    b = build(many, split=False)
+    assert len(split_candidates(b.sequences_, b.assignment_, 1)) == fsa_mod.MAX_PARENTS + 1

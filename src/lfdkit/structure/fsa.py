@@ -122,12 +122,18 @@ def ks_test(a: Sequence[float], b: Sequence[float]):
         return ks_2samp(a, b)
 
 
+MAX_PARENTS = 12
+"""Beyond this many parents (``2^(|P|-1) - 1`` splits), only the splits of one parent against
+the rest are tried (``|P|`` of them), so that a noisy segmentation cannot stall the build."""
+
+
 def split_candidates(sequences: Sequence[Sequence[Exemplar]],
                      assignment: Sequence[Sequence[int]], node: int, *, alpha: float = 0.05,
                      criteria: Sequence[str] = CRITERIA) -> list[SplitCandidate]:
     """Every split of ``node``'s parents into two non-empty sets, in enumeration order (module
     docstring), each with its criteria evaluated. ``assignment[i][k]`` is the node of
-    ``sequences[i][k]``. A node with fewer than two parents has none."""
+    ``sequences[i][k]``. A node with fewer than two parents has none; one with more than
+    :data:`MAX_PARENTS` gets the one-against-the-rest splits only."""
     members = [(i, k) for i, seq in enumerate(assignment) for k, n in enumerate(seq)
                if n == node]
     pred = {m: _neighbours(assignment, *m)[0] for m in members}
@@ -135,8 +141,12 @@ def split_candidates(sequences: Sequence[Sequence[Exemplar]],
     parents = sorted(set(pred.values()))
     out = []
     rest = parents[1:]
-    for mask in range(2 ** len(rest) - 1):  # all ones would leave P_out empty
-        chosen = {parents[0], *(p for b, p in enumerate(rest) if mask >> b & 1)}
+    if len(parents) > MAX_PARENTS:
+        groups = [{p} for p in parents]
+    else:  # all ones would leave P_out empty
+        groups = [{parents[0], *(p for b, p in enumerate(rest) if mask >> b & 1)}
+                  for mask in range(2 ** len(rest) - 1)]
+    for chosen in groups:
         p_in = tuple(p for p in parents if p in chosen)
         p_out = tuple(p for p in parents if p not in chosen)
         e_in = [m for m in members if pred[m] in chosen]
