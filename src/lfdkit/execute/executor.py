@@ -90,20 +90,49 @@ def _frame_pose(frame, obs) -> np.ndarray:
     return frame.pose_from(None if frame.kind == "world" else obs.objects[frame.parent])
 
 
+def _opening(obs, arm: str) -> float:
+    g = getattr(obs, "gripper", None)
+    if isinstance(g, dict) and arm in g:
+        return float(np.asarray(g[arm], dtype=float).ravel()[0])
+    return 0.0
+
+
+def _converged(mps: dict, labels: dict[str, str], frames: dict, obs, x_ref: np.ndarray,
+               q_ref: np.ndarray, hand_speed: float, tol: float, ori_tol: float,
+               hand_rest: float) -> bool:
+    """Whether node ``labels``' primitives have run their course (see :func:`execute`)."""
+    pos = mps["position"][labels["position"]]
+    fp = _frame_pose(frames[pos.frame_name], obs)
+    err = pos.attractor.selection(fp) @ (pos.attractor.goal_world(fp) - x_ref)
+    if float(np.linalg.norm(err)) >= tol:
+        return False
+    if "orientation" in labels:
+        ori = mps["orientation"][labels["orientation"]]
+        g = ori.goal_world(_frame_pose(frames[ori.frame_name], obs))
+        angle = 2.0 * np.arccos(min(1.0, abs(float(np.dot(g, q_ref)))))
+        if angle >= ori_tol:
+            return False
+    return hand_speed < hand_rest
+
+
 def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
             command_type: type | None = None, confirm_steps: int = 3,
             stuck_factor: float = 4.0, min_stuck_seconds: float = 3.0,
             undecided_probability: float = 0.4, undecided_seconds: float = 2.0,
             saturation_error: float = 0.25, saturation_seconds: float = 1.5,
-            end_tolerance: float = 0.01, record: bool = True) -> Rollout:
+            end_tolerance: float = 0.01, orientation_tolerance: float = 0.05,
+            hand_rest: float = 0.2, record: bool = True) -> Rollout:
     """Run ``skill`` in ``world`` (already reset) and return the :class:`Rollout`.
 
     Limits: ``max_seconds`` (default three times the longest demonstration); a node held longer
     than ``max(stuck_factor * its longest demonstrated visit, min_stuck_seconds)``; the best
     transition probability below ``undecided_probability`` for ``undecided_seconds``; the
     reference more than ``saturation_error`` m from the hand for ``saturation_seconds``. The
-    loop always ends: every limit is finite. :data:`END` is accepted only once the position
-    reference is within ``end_tolerance`` m of its goal (the last primitive has run its course).
+    loop always ends: every limit is finite. A node is left (for a successor or :data:`END`)
+    only once its primitives have run their course: the position reference within
+    ``end_tolerance`` m of its goal on the position-controlled axes, the orientation reference
+    within ``orientation_tolerance`` rad of its goal, and the gripper's opening changing by less
+    than ``hand_rest`` per second (the ZVC's rest threshold for the hand).
     """
     if skill.kind != "sequence_graph":
         raise SkillError(f"execute runs sequence-graph skills; this one is {skill.kind!r}")
@@ -140,6 +169,7 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
     ee = np.asarray(obs.ee_pose[arm], dtype=float)
     x_ref, v_ref, q_ref = ee[:3].copy(), np.zeros(3), ee[3:].copy()
     success, reason, steps = False, "timeout", 0
+    hand_speed = 0.0
     for steps in range(1, max_steps + 1):  # noqa: B007 - read after the loop
         now = float(obs.t) - t0
         if world.success():
@@ -156,12 +186,11 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
         if nxt != node:
             count = count + 1 if nxt == pending else 1
             pending = nxt
-            converged = True
-            if nxt == END:
-                # the task ends only once its last primitive has run its course
-                pos_now = mps["position"][graph.nodes_[node]["position"]]
-                goal = pos_now.attractor.goal_world(_frame_pose(frames[pos_now.frame_name], obs))
-                converged = float(np.linalg.norm(goal - x_ref)) < end_tolerance
+            # a node is left (or the task ended) only once its primitives have run their
+            # course: every demonstrated transition came at a rest (module docstring)
+            converged = count >= confirm_steps and _converged(
+                mps, graph.nodes_[node], frames, obs, x_ref, q_ref, hand_speed,
+                end_tolerance, orientation_tolerance, hand_rest)
             if count >= confirm_steps and converged:
                 if nxt == END:
                     success = bool(world.success())
@@ -190,7 +219,9 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
         cmd = command_type(pose=target, frame=pos.frame_name, control=tuple(att.modes_),
                            force=np.asarray(att.force_target_, dtype=float), gripper=grip,
                            arm=arm)
+        prev_open = _opening(obs, arm)
         obs = world.step(cmd)
+        hand_speed = abs(_opening(obs, arm) - prev_open) / dt
         if record:
             observations.append(obs)
         err = float(np.linalg.norm(np.asarray(obs.ee_pose[arm])[:3] - x_ref))

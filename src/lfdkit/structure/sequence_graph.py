@@ -265,6 +265,7 @@ class SequenceGraph:
             self.goals_[i] = (np.zeros(len(self.columns_[i])) if goal is None
                               else np.asarray(goal, dtype=float)[:3])
         self.node_scaling_ = {}
+        self.node_range_ = {}
         self.classifiers_ = {}
         for i, (xs_list, ys_list) in samples.items():
             z = self._expand(i, np.concatenate(xs_list))
@@ -275,8 +276,9 @@ class SequenceGraph:
             d = len(self.columns_[i])
             floor = np.r_[np.full(d, 0.01), 1.0, np.full(3, 1.0), 0.1]
             self.node_scaling_[i] = (mu, np.maximum(sd, floor))
-            self.classifiers_[i] = self._train((z - mu) / self.node_scaling_[i][1],
-                                               np.concatenate(ys_list))
+            zs = (z - mu) / self.node_scaling_[i][1]
+            self.node_range_[i] = (zs.min(axis=0), zs.max(axis=0))
+            self.classifiers_[i] = self._train(zs, np.concatenate(ys_list))
         # a start seen in a single demo (while others recur) is a segmentation accident
         counts = Counter(self.start_nodes_)
         starts = sorted(n for n, c in counts.items() if c >= 2) or sorted(counts)
@@ -305,7 +307,8 @@ class SequenceGraph:
             k = min(self.n_neighbors, len(y))
             KNeighborsClassifier(n_neighbors=k).fit(x, y)  # validates the input
             return _Fitted("knn", classes, {"x": x, "y": y.astype(float), "k": np.array([k])})
-        clf = LogisticRegression(C=self.C, max_iter=2000, random_state=self.random_state)
+        clf = LogisticRegression(C=self.C, max_iter=2000, class_weight="balanced",
+                                 random_state=self.random_state)
         clf.fit(x, y)
         return _Fitted("logistic", clf.classes_, {"coef": clf.coef_, "intercept": clf.intercept_})
 
@@ -326,9 +329,27 @@ class SequenceGraph:
         probability, for the feature state ``x (d,)``."""
         clf = self.classifiers_[node]
         mu, sd = self.node_scaling_[node]
-        p = clf.proba((self._expand(node, x) - mu) / sd)[0]
-        j = int(np.argmax(p))
-        return int(clf.classes[j]), float(p[j])
+        z = (self._expand(node, x) - mu) / sd
+        if node in self.node_range_:
+            # a linear classifier must not extrapolate: closer to the goal than any
+            # demonstration came (the replay converges onto the mean goal; each demo ended a
+            # few centimetres from it) reads as the closest demonstrated state
+            lo, hi = self.node_range_[node]
+            z = np.clip(z, lo, hi)
+        p = clf.proba(z)[0]
+        stay = np.flatnonzero(clf.classes == node)
+        if stay.size == 0 or len(clf.classes) < 3:
+            j = int(np.argmax(p))
+            return int(clf.classes[j]), float(p[j])
+        # first stay or go, then which successor: with several successors the mass of "go"
+        # is split between them, and stay could win the argmax with a minority
+        p_stay = float(p[stay[0]])
+        if p_stay >= 0.5:
+            return node, p_stay
+        q = p.copy()
+        q[stay[0]] = -1.0
+        j = int(np.argmax(q))
+        return int(clf.classes[j]), 1.0 - p_stay
 
     # ------------------------------------------------------------ serialise
     def to_dict(self) -> dict[str, Any]:
@@ -351,6 +372,8 @@ class SequenceGraph:
             "goals": {str(k): g.copy() for k, g in self.goals_.items()},
             "node_scaling": {str(k): [m.copy(), v.copy()] for k, (m, v) in
                              self.node_scaling_.items()},
+            "node_range": {str(k): [lo.copy(), hi.copy()] for k, (lo, hi) in
+                           self.node_range_.items()},
             "start_classifier": self.start_classifier_.to_dict(),
         }
 
@@ -373,6 +396,8 @@ class SequenceGraph:
         g.goals_ = {int(k): np.asarray(v, dtype=float) for k, v in d["goals"].items()}
         g.node_scaling_ = {int(k): (np.asarray(m, dtype=float), np.asarray(v, dtype=float))
                            for k, (m, v) in d["node_scaling"].items()}
+        g.node_range_ = {int(k): (np.asarray(lo, dtype=float), np.asarray(hi, dtype=float))
+                         for k, (lo, hi) in d.get("node_range", {}).items()}
         width = len(g.mean_)
         for k, c in g.columns_.items():
             if c.size == 0 or c.min() < 0 or c.max() >= width:
