@@ -58,6 +58,11 @@ from lfdkit.segment.zvc import ZVC, hann_smooth, tare_wrench
 
 __all__ = ["DNDHMM", "forward_backward"]
 
+ATTACHED = -1e4
+"""Log-likelihood of a segment in a frame that moved with the hand (and of a frame a "hard"
+state does not use): impossible next to any real segment's (tens to hundreds), yet finite so
+that a responsibility of 1e-3 times it cannot outweigh the evidence when frames are scored."""
+
 
 def forward_backward(log_start: np.ndarray, log_trans: np.ndarray, log_emit: np.ndarray
                      ) -> tuple[float, np.ndarray, np.ndarray]:
@@ -136,6 +141,9 @@ class DNDHMM(Segmenter):
     force_scale : force multiplier in the position signal (1/40: 4 N ~ 10 cm).
     force_threshold, velocity_threshold : MP extraction (N, m/s).
     zvc_params : keyword parameters of the :class:`~lfdkit.segment.zvc.ZVC` pre-segmentation.
+    frame_mode : "hard" (each state scores its segments in the one frame that explains them
+        best, the frame its primitive runs in) or "mixture" (the paper's per-segment mixture
+        over frames); see the module docstring.
     n_jobs : processes that fit the values of K in parallel (same results for any number).
     random_state : seed of the initialisation.
     """
@@ -146,7 +154,8 @@ class DNDHMM(Segmenter):
                  n_restarts: int = 4, max_iter: int = 60, tol: float = 1e-4,
                  force_scale: float = 1 / 40, force_threshold: float = 2.5,
                  velocity_threshold: float = 1e-3, zvc_params: dict | None = None,
-                 n_jobs: int = 1, random_state: int | None = 0) -> None:
+                 frame_mode: str = "hard", n_jobs: int = 1,
+                 random_state: int | None = 0) -> None:
         self.entity = entity
         self.arm = arm
         self.n_states = n_states
@@ -160,6 +169,7 @@ class DNDHMM(Segmenter):
         self.force_threshold = force_threshold
         self.velocity_threshold = velocity_threshold
         self.zvc_params = zvc_params
+        self.frame_mode = frame_mode
         self.n_jobs = n_jobs
         self.random_state = random_state
 
@@ -203,8 +213,8 @@ class DNDHMM(Segmenter):
         world = self.frames_.index("world") if "world" in self.frames_ else None
         min_path = {"position": 0.03, "orientation": 0.1}.get(self.entity)
 
-        def path(x: np.ndarray) -> float:
-            return float(np.linalg.norm(np.diff(x[:, :3], axis=0), axis=1).sum())
+        def steps(x: np.ndarray) -> np.ndarray:
+            return np.linalg.norm(np.diff(x[:, :3], axis=0), axis=1)
 
         for di, demo in enumerate(demos):
             xs, vs = self._signals(demo, self.arm_, self.frames_)
@@ -221,10 +231,14 @@ class DNDHMM(Segmenter):
                 attached = None
                 if world is not None and min_path is not None and b - a > 1:
                     # an attractor cannot sit in a frame that moves with the hand (a grasped
-                    # object): there the hand hardly moves while it moves in the world
-                    wl = path(xs[world][a:b])
+                    # object): there the hand hardly moves while it moves in the world. Only
+                    # the steps in which the hand moves count: an object released at the end
+                    # of the segment may fall while the hand rests
+                    ws = steps(xs[world][a:b])
+                    on = ws > zvc.thresholds_[self.entity] * float(np.median(np.diff(demo.t)))
+                    wl = float(ws[on].sum())
                     attached = np.array([j != world and wl > min_path
-                                         and path(xs[j][a:b]) < 0.2 * wl
+                                         and float(steps(xs[j][a:b])[on].sum()) < 0.2 * wl
                                          for j in range(len(xs))])
                 seq.append(_Obs(di, a, b, [x[idx] for x in xs], [v[idx] for v in vs],
                                 np.abs(vs[0][a:b]).mean(axis=0), attached))
@@ -234,6 +248,12 @@ class DNDHMM(Segmenter):
     # ------------------------------------------------------------------- EM
     def _emissions(self, obs: list[_Obs], dnds, log_pi) -> tuple[np.ndarray, np.ndarray]:
         """``log p(seg_i | k)`` ``(n, K)`` and the per-frame terms ``(n, K, F)``."""
+        per = self._frame_terms(obs, dnds) + log_pi[None]
+        return logsumexp(per, axis=2), per
+
+    def _frame_terms(self, obs: list[_Obs], dnds) -> np.ndarray:
+        """``sum_j log DND(x_ij^f, v_ij^f; th_kf)`` ``(n, K, F)``; :data:`ATTACHED` where the
+        frame moved with the hand during the segment."""
         n, k, f = len(obs), len(dnds), len(self.frames_)
         per = np.empty((n, k, f))
         x = [np.concatenate([o.x[j] for o in obs]) for j in range(f)]
@@ -243,11 +263,22 @@ class DNDHMM(Segmenter):
             for j in range(f):
                 lp = dnds[s][j].logpdf(x[j], v[j])
                 per[:, s, j] = np.bincount(owner, weights=lp, minlength=n)
-        per += log_pi[None]
         for i, o in enumerate(obs):
             if o.attached is not None and o.attached.any():
-                per[i, :, o.attached] = -1e9
-        return logsumexp(per, axis=2), per
+                per[i, :, o.attached] = ATTACHED
+        return per
+
+    def _frame_weights(self, resp: np.ndarray, rho: np.ndarray, terms: np.ndarray
+                       ) -> np.ndarray:
+        """``log pi_kf (K, F)``: the states' frame weights (module docstring)."""
+        if self.frame_mode == "hard":
+            score = np.einsum("nk,nkf->kf", resp, terms)
+            best = np.argmax(score, axis=1)
+            out = np.full(score.shape, ATTACHED)
+            out[np.arange(len(best)), best] = 0.0
+            return out
+        mass = np.einsum("nk,nkf->kf", resp, rho) + 1e-9
+        return np.log(mass / mass.sum(axis=1, keepdims=True))
 
     def _fit_k(self, seqs: list[list[_Obs]], k: int, rng: np.random.Generator):
         flat = [o for s in seqs for o in s]
@@ -271,12 +302,9 @@ class DNDHMM(Segmenter):
         owner = np.concatenate([np.full(len(o.x[0]), i) for i, o in enumerate(flat)])
         for _ in range(self.max_iter):
             # M-step
-            dnds, log_pi = [], np.empty((k, f))
+            dnds = []
             for s in range(k):
                 row = []
-                wk = resp[:, s][:, None] * rho[:, s, :]  # (n, F)
-                mass = wk.sum(0) + 1e-9
-                log_pi[s] = np.log(mass / mass.sum())
                 for j in range(f):
                     # every frame's DND sees all of the state's segments (weights gamma_ik,
                     # not gamma_ik * rho_ikf): see the module docstring
@@ -296,7 +324,10 @@ class DNDHMM(Segmenter):
             log_start = np.log(start + 1e-12)
             log_trans = np.log(trans + 1e-12)
             # E-step
-            log_emit, per = self._emissions(flat, dnds, log_pi)
+            terms = self._frame_terms(flat, dnds)
+            log_pi = self._frame_weights(resp, rho, terms)
+            per = terms + log_pi[None]
+            log_emit = logsumexp(per, axis=2)
             ll, pos = 0.0, 0
             new_start = np.zeros(k)
             xi = np.zeros((k, k))
@@ -320,6 +351,8 @@ class DNDHMM(Segmenter):
         f = len(self.frames_)
         d = len(self._seqs[0][0].x[0][0])
         per_dnd = d + d * (d + 1) // 2
+        if self.frame_mode == "hard":  # one DND and one frame choice per state
+            return (k - 1) + k * (k - 1) + k + k * per_dnd
         return (k - 1) + k * (k - 1) + k * (f - 1) + k * f * per_dnd
 
     def fit(self, demos: Sequence[Demonstration]) -> DNDHMM:

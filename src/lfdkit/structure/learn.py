@@ -23,21 +23,26 @@ Cartesian axes; force targets there are taken along those axes.
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from lfdkit.data.demonstration import Demonstration
+from lfdkit.data.segment import Segment
+from lfdkit.data.taskspace import project
 from lfdkit.errors import LfdkitError
 from lfdkit.primitives._common import SCHEMA_VERSION
 from lfdkit.primitives.attractor import AttractorMP
 from lfdkit.segment.dnd_hmm import DNDHMM
 from lfdkit.segment.metrics import labels_from_segments
+from lfdkit.segment.zvc import tare_wrench
 from lfdkit.structure.sequence_graph import SequenceGraph
 from lfdkit.structure.skill import Skill
 
-__all__ = ["ENTITIES", "learn_sequence_graph"]
+__all__ = ["ENTITIES", "learn_sequence_graph", "primitives_from_segments"]
 
 ENTITIES = ("position", "orientation", "hand")
 
@@ -50,10 +55,16 @@ def learn_sequence_graph(demos: Sequence[Demonstration], *, task: str | None = N
                          close_below: float = 0.9, goal_from: str = "ends",
                          node_entities: Sequence[str] | None = ("position", "hand"),
                          random_state: int = 0,
-                         progress: Any = None) -> Skill:
+                         progress: Any = None,
+                         segments: dict[str, Sequence[Sequence[Segment]]] | None = None
+                         ) -> Skill:
     """Learn a :class:`~lfdkit.structure.skill.Skill` of kind "sequence_graph" (see module).
 
     ``progress(entity, hmm, segmentation)`` is called after each entity is segmented.
+    ``segments`` (entity -> per demo, segments covering it with label and frame) replaces the
+    DND-HMM for the entities it names: each label becomes a primitive in its segments' frame,
+    with the goal where they ended (:func:`primitives_from_segments`); a baseline segmenter's
+    or a hand annotation's skill is learned this way.
     """
     demos = list(demos)
     if not demos:
@@ -73,6 +84,20 @@ def learn_sequence_graph(demos: Sequence[Demonstration], *, task: str | None = N
             for lab, d in zip(labels, demos, strict=True):
                 lab[entity] = np.full(len(d), "hand_open")
             prims[entity] = {"hand_open": {"type": "hand", "frame": "world", "opening": 1.0}}
+            continue
+        if segments is not None and entity in segments:
+            segs = [list(x) for x in segments[entity]]
+            for lab, d, sg in zip(labels, demos, segs, strict=True):
+                lab[entity] = labels_from_segments(sg, len(d)).astype(str)
+            prims[entity], goal = primitives_from_segments(
+                demos, segs, entity, arm, attractor_alpha=attractor_alpha,
+                orientation_rate=orientation_rate, close_below=close_below, max_open=max_open)
+            if entity == "position":
+                goals["position"].update(goal)
+            info[entity] = {"entity": entity, "given": True,
+                            "mps": [{"label": k, **{a: b for a, b in v.items()
+                                                    if a in ("frame",)}}
+                                    for k, v in prims[entity].items()]}
             continue
         fixed = (n_states or {}).get(entity)
         hmm = DNDHMM(entity=entity, arm=arm, frames=frames, n_restarts=n_restarts,
@@ -126,3 +151,70 @@ def learn_sequence_graph(demos: Sequence[Demonstration], *, task: str | None = N
     skill = Skill("sequence_graph", task, arm, frame_objs, prims, graph.to_dict(), meta)
     skill.check()
     return skill
+
+
+def primitives_from_segments(demos: Sequence[Demonstration], segments: Sequence[Sequence[Segment]],
+                             entity: str, arm: str, *, attractor_alpha: float = 6.0,
+                             orientation_rate: float = 3.0, close_below: float = 0.9,
+                             max_open: float = 1.0
+                             ) -> tuple[dict[str, dict], dict[str, np.ndarray]]:
+    """One primitive per label of ``segments`` (per demo, segments with ``label`` and
+    ``frame``): the goal is the mean of where its segments ended in its frame (position in
+    the frame's coordinates, cylindrical ones as ``(r, theta, h)``; orientation the chordal
+    mean of the end rotations; the hand its mean end opening); force-controlled axes (from
+    the segments' ``control``, by majority) take the mean force over the segments' last
+    half as their target. Returns the primitives and the position goals in the features'
+    coordinates (for the sequence graph)."""
+    ends: dict[str, list] = {}
+    frames: dict[str, list[str]] = {}
+    forces: dict[str, list] = {}
+    controls: dict[str, list] = {}
+    for d, segs in zip(demos, segments, strict=True):
+        names = sorted({s.frame or "world" for s in segs})
+        ts = project(tare_wrench(d), names) if entity != "hand" else None
+        for s in segs:
+            lab, f = str(s.label), s.frame or "world"
+            frames.setdefault(lab, []).append(f)
+            controls.setdefault(lab, []).append(tuple(s.control or ("position",) * 3))
+            e = s.end - 1
+            if entity == "hand":
+                ends.setdefault(lab, []).append(d.channel(f"gripper/{arm}")[e])
+            elif entity == "orientation":
+                ends.setdefault(lab, []).append(ts.orientation[arm][f][e])
+            else:
+                ends.setdefault(lab, []).append(ts.position[arm][f][e])
+                w = ts.wrench.get(arm, {}).get(f)
+                half = (s.start + s.end) // 2
+                forces.setdefault(lab, []).append(np.zeros(3) if w is None
+                                                  else w[half:s.end, :3].mean(axis=0))
+    prims: dict[str, dict] = {}
+    goals: dict[str, np.ndarray] = {}
+    for lab, fs in frames.items():
+        # the frame most of the label's segments name (a label is one primitive)
+        fname = Counter(fs).most_common(1)[0][0]
+        keep = [i for i, f in enumerate(fs) if f == fname]
+        if entity == "hand":
+            opening = float(np.mean([ends[lab][i] for i in keep]))
+            prims[lab] = {"type": "hand", "frame": "world",
+                          "opening": 0.0 if opening < close_below * max_open else 1.0}
+        elif entity == "orientation":
+            q = Rotation.from_quat(np.stack([ends[lab][i] for i in keep]),
+                                   scalar_first=True).mean().as_quat(scalar_first=True)
+            prims[lab] = {"type": "orientation", "frame": fname, "goal": list(map(float, q)),
+                          "rate": orientation_rate}
+        else:
+            goal = np.mean([ends[lab][i] for i in keep], axis=0)
+            goals[lab] = goal.copy()
+            if demos[0].frame(fname).cylindrical:
+                r, th, h = goal
+                goal = np.array([r * np.cos(th), r * np.sin(th), h])
+            ctl = Counter(controls[lab][i] for i in keep).most_common(1)[0][0]
+            force = np.mean([forces[lab][i] for i in keep], axis=0)
+            force = np.where(np.array(ctl) == "force", force, 0.0)
+            att = {"type": "AttractorMP", "version": SCHEMA_VERSION,
+                   "params": {"alpha": attractor_alpha, "beta": None, "frame": None,
+                              "modes": list(ctl)},
+                   "goal": goal, "force_target": force, "modes_": list(ctl), "duration": 1.0}
+            AttractorMP.from_dict(att)  # validates
+            prims[lab] = {"type": "position", "frame": fname, "attractor": att}
+    return prims, goals
