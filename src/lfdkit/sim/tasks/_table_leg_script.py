@@ -152,7 +152,7 @@ def _pull_in(task: TableLeg, t: Teacher) -> None:
     leg, R = _leg_axes(task)
     u = _horizontal(R[:, 2])
     base = _base("right")
-    ends = [leg[:3] + s * (LEG_HALF[2] - 0.03) * u for s in (1.0, -1.0)]
+    ends = [leg[:3] + s * (LEG_HALF[2] - 0.025) * u for s in (1.0, -1.0)]
     near = min(ends, key=lambda e: float(np.linalg.norm(e[:2] - base[:2])))
     z = max(leg[2] + GRASP_DZ, 0.026)
     phi = float(np.arctan2(near[1] - base[1], near[0] - base[0]))
@@ -308,8 +308,9 @@ def _screw(task: TableLeg, t: Teacher) -> None:
             t.grip("grasp top", 0.0, frame="leg", force=20.0, duration=0.45)
         y0 = quat_yaw(t.pose[3:])
         sweep = CYCLE * rng.uniform(0.95, 1.05)
+        xy = _top(task)[:2]             # hold the leg's axis where it is while turning
         for k in range(1, 11):
-            t.move("screw", _top(task) - [0.0, 0.0, 0.02], yaw_down(y0 - sweep * k / 10),
+            t.move("screw", np.r_[xy, _top(task)[2] - 0.02], yaw_down(y0 - sweep * k / 10),
                    frame="hole", pause=False, stop=False, bend=False, duration=0.12)
             if task.tight:
                 break

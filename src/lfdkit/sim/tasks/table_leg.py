@@ -3,7 +3,7 @@
 Scene. Two arms stand like a torso, bases at y = +-0.3 m ("left", "right"). A tabletop (a free
 plate, 0.4 kg, assembled upside-down as IKEA tables are) lies on the table with four pre-drilled
 holes near its corners on its upper face; each hole is a real 2 cm square pocket, 1.2 cm deep
-(the plate is built of boxes around the holes). The leg (a free 3 x 3 x 36 cm box, 0.2 kg) lies on
+(the plate is built of boxes around the holes). The leg (a free 3 x 3 x 40 cm box, 0.2 kg) lies on
 the table with a screw (a 3 cm long cylinder) at one end. Grasps hold by friction only.
 
 Mechanics (as ``light_bulb``'s thread). Each hole has a *carrier* body inside the plate: a slide
@@ -25,22 +25,24 @@ Layout families (constructor ``family``; the seed draws the layout within it; bo
 ``layout``). Positions are taken about the right arm's base, which does the grasping:
 
 - ``straight``: the leg lies pointing away from the right arm, 0.42-0.50 m in front of it, yaw
-  within 7 degrees of that direction, the screw end nearest the robot.
-- ``far``: the leg's centre lies 0.86-0.89 m from the right arm's base, 30-38 degrees across the
+  within 10 degrees of that direction, the screw end nearest the robot.
+- ``far``: the leg's centre lies 0.89-0.91 m from the right arm's base, 29-34 degrees across the
   direction to it. That is beyond what the arm reaches with its gripper pointing down at the
   table (about 0.77 m; measured: at 0.88 m the controller saturates and stops 7 cm short and 1.5 cm
-  high), so a centre grasp comes down short and to the side of the leg (the shortfall, across a
-  leg lying at 30-38 degrees, puts the fingers 3-5 cm to its side: one pad lands on the leg) and
-  closes on nothing; the leg's near end (0.73-0.77 m) is within reach. The teacher grasps the near
-  end, pulls the leg in, releases it and re-grasps it at its centre.
-- ``difficult``: the leg leans, rolled 34-41 degrees about its long axis, against a fixed wooden
-  batten (the ``prop``, a box under its middle, 8 cm long) with its lower edge on the table. The
-  nominal grasp, replayed with its goal shifted into the leg's frame, is tilted by the same roll:
-  the finger on the batten's side must pass between the leg and the batten (they touch) and the
-  other finger's tip would have to go 1.5-2 cm into the table, so the gripper cannot reach the
-  grasp pose and the fingers close above the leg's widest section: the grasp misses. The teacher
-  grasps it from straight above, away from the batten (8 cm from the centre, towards the screw),
-  where both fingers pass beside the leg.
+  high, at 0.92 m 10 cm and 2.4 cm), so a centre grasp comes down short, high and to the side of
+  the leg (the shortfall, across a leg lying at an angle, puts the fingers 4-5 cm to its side) and
+  closes on nothing; the leg's near end (0.75-0.77 m) is within reach. The teacher grasps the near
+  end, pulls the leg in, releases it and grasps it again at its centre.
+- ``difficult``: the leg leans 34-41 degrees, resting on its lower edge, against a fixed wooden
+  batten (the ``prop``, 8 cm long, under its middle), turned so that the striped face that lies
+  down in the other layouts faces down and away from the batten: in the leg's own frame it is
+  rolled by lean - 90 degrees (-56 to -49) about its long axis. The nominal grasp (the one the
+  straight demonstrations show: from above, fingers across the leg), replayed with its goal
+  shifted into the leg's frame, is rolled with it: the gripper comes in tilted by about 50 degrees
+  from the batten's side, a finger runs into the batten and the table 6 cm before the grasp pose,
+  and the fingers close on nothing (measured: 0 of 6 such grasps lift the leg). The teacher grasps
+  it from straight above, 8 cm from its centre towards the screw, where both fingers pass beside
+  the leg and clear of the batten.
 
 Frames: the world, ``torso`` (the robot's base frame, the world's identity: the torso does not
 move), ``tabletop``, ``leg``, ``hole`` (the target hole, at the near right corner, on the plate's
@@ -66,7 +68,7 @@ __all__ = ["FAMILIES", "TableLeg"]
 
 FAMILIES = ("straight", "far", "difficult")
 
-LEG_HALF = (0.015, 0.015, 0.18)
+LEG_HALF = (0.015, 0.015, 0.2)
 """Half sizes of the leg, m (its long axis is the body's z; the screw is at its -z end)."""
 SCREW_LEN = 0.03
 SCREW_R = 0.006
@@ -146,22 +148,23 @@ class TableLeg(Task):
         top = np.array([rng.uniform(0.50, 0.54), rng.uniform(0.04, 0.08), TOP_HALF[2]])
         top_yaw = float(rng.uniform(-0.08, 0.08))
         base = np.array(BASES["right"][:2])
-        roll = 0.0
+        lean = 0.0
         if self.family == "straight":
             dist, phi = rng.uniform(0.42, 0.50), rng.uniform(-0.06, 0.06)
             yaw = phi + rng.uniform(-0.12, 0.12)
         elif self.family == "far":
-            dist, phi = rng.uniform(0.86, 0.89), rng.uniform(-0.05, 0.05)
-            yaw = phi + rng.choice([-1.0, 1.0]) * rng.uniform(0.52, 0.66)
+            dist, phi = rng.uniform(0.89, 0.91), rng.uniform(-0.05, 0.05)
+            yaw = phi + rng.choice([-1.0, 1.0]) * rng.uniform(0.5, 0.6)
         else:
             dist, phi = rng.uniform(0.44, 0.50), rng.uniform(-0.05, 0.05)
             yaw = phi + rng.uniform(-0.1, 0.1)
-            roll = float(rng.uniform(0.6, 0.72))
+            lean = float(rng.uniform(0.6, 0.72))
         centre = base + dist * np.array([np.cos(phi), np.sin(phi)])
         self.layout = {"family": self.family, "tabletop": {"pos": top.tolist(), "yaw": top_yaw},
-                       "leg": {"pos": centre.tolist(), "yaw": float(yaw), "roll": roll}}
+                       "leg": {"pos": centre.tolist(), "yaw": float(yaw), "lean": lean,
+                               "roll": lean - np.pi / 2 if lean else 0.0}}
         self._add_tabletop(spec, top, top_yaw)
-        self._add_leg(spec, centre, float(yaw), roll)
+        self._add_leg(spec, centre, float(yaw), lean)
 
     def _add_tabletop(self, spec: mujoco.MjSpec, pos: np.ndarray, yaw: float) -> None:
         G = mujoco.mjtGeom
@@ -210,20 +213,23 @@ class TableLeg(Task):
                               solref=[0.004, 1.0], active=False, data=[0.0] * 10 + [1.0, 0.0])
 
     def _add_leg(self, spec: mujoco.MjSpec, centre: np.ndarray, yaw: float,
-                 roll: float) -> None:
+                 lean: float) -> None:
         G = mujoco.mjtGeom
+        # Leaning, the leg is turned a quarter turn further about its axis: the face that lies
+        # down in the other layouts (striped) faces away from the batten, up and out.
+        roll = lean - np.pi / 2 if lean else 0.0
         lie = np.array([np.cos(np.pi / 4), 0.0, np.sin(np.pi / 4), 0.0])   # z along world x
         rollq = np.array([np.cos(roll / 2), 0.0, 0.0, np.sin(roll / 2)])
         quat = _pose.quat_mul(yaw_quat(yaw), _pose.quat_mul(lie, rollq))
         a = LEG_HALF[0]
         # Height of the axis: on a face, or leaning on its lower edge (rolled).
         lateral = np.array([-np.sin(yaw), np.cos(yaw)])
-        if roll > 0.0:
+        if lean > 0.0:
             up = a * np.sqrt(2.0)
-            z = up * np.sin(roll + np.pi / 4)
-            off = up * np.cos(roll + np.pi / 4)
+            z = up * np.sin(lean + np.pi / 4)
+            off = up * np.cos(lean + np.pi / 4)
             pos = np.r_[centre + off * lateral, z + 0.0005]
-            self._add_prop(spec, centre, yaw, roll)
+            self._add_prop(spec, centre, yaw, lean)
         else:
             pos = np.r_[centre, a + 0.0005]
         body = spec.worldbody.add_body(name="leg", pos=pos, quat=quat)
@@ -236,6 +242,9 @@ class TableLeg(Task):
         body.add_geom(name="leg_cap", type=G.mjGEOM_BOX, size=[a + 0.0005, a + 0.0005, 0.004],
                       pos=[0, 0, LEG_HALF[2] - 0.004], mass=0.001, contype=0, conaffinity=0,
                       rgba=[0.4, 0.3, 0.2, 1])
+        body.add_geom(name="leg_stripe", type=G.mjGEOM_BOX, size=[0.0005, 0.006, LEG_HALF[2]],
+                      pos=[a, 0, 0], mass=0.001, contype=0, conaffinity=0,
+                      rgba=[0.35, 0.25, 0.15, 1])
 
     def _add_prop(self, spec: mujoco.MjSpec, centre: np.ndarray, yaw: float,
                   roll: float) -> None:

@@ -1,0 +1,254 @@
+"""table_leg: the two-arm scene, the thread, the reactive teacher and its corrections."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from lfdkit.errors import LfdkitError
+from lfdkit.sim import Command, CommandError, _pose, make_task, teach
+from lfdkit.sim.tasks import table_leg as TL
+from lfdkit.sim.tasks.base import yaw_down
+from lfdkit.sim.teacher import Teacher, correct
+
+
+def _check_cover(demo):
+    segs = sorted(demo.truth, key=lambda s: s.start)
+    assert segs[0].start == 0 and segs[-1].end == len(demo)
+    for s0, s1 in zip(segs[:-1], segs[1:], strict=True):
+        assert s0.end == s1.start, (s0, s1)
+    frames = set(demo.frame_names())
+    assert all(s.frame in frames for s in segs)
+    assert all(s.control is not None and len(s.control) == 3 for s in segs)
+
+
+def _check_arms(demo):
+    """Every segment names an arm; the arm changes exactly where an arm_switch event says."""
+    segs = sorted(demo.truth, key=lambda s: s.start)
+    assert all(s.arm in ("left", "right") for s in segs)
+    switches = [e for e in demo.events if e.kind == "arm_switch"]
+    changes = [(s1.start, s1.arm) for s0, s1 in zip(segs[:-1], segs[1:], strict=True)
+               if s1.arm != s0.arm]
+    assert len(changes) == len(switches)
+    for (start, arm), ev in zip(changes, switches, strict=True):
+        assert ev.arm == arm
+        assert abs(ev.time - demo.t[start]) < 0.02
+
+
+def _state(task):
+    d = task.data
+    return (d.qpos.copy(), d.qvel.copy(), d.time, d.ctrl.copy(),
+            {k: dict(v) for k, v in task._target.items()})
+
+
+@pytest.mark.parametrize("family", TL.FAMILIES)
+def test_reset_is_deterministic_per_seed_and_family(family):
+    a, b = make_task("table_leg", family=family), make_task("table_leg", family=family)
+    oa, ob = a.reset(5), b.reset(5)
+    for k, v in oa.channels().items():
+        np.testing.assert_array_equal(v, ob.channels()[k])
+    assert a.layout["family"] == family and a.layout == b.layout
+    assert not a.success() and a.engaged is None
+    assert set(oa.ee_pose) == {"left", "right"}
+    other = make_task("table_leg", family=family).reset(6)
+    assert not np.allclose(other.objects["leg"], oa.objects["leg"])
+
+
+def test_families_place_the_leg_as_documented():
+    base = np.array(TL.BASES["right"][:2])
+    for seed in range(3):
+        d = {}
+        for fam in TL.FAMILIES:
+            task = make_task("table_leg", family=fam)
+            task.reset(seed)
+            d[fam] = float(np.linalg.norm(task.frame_pose("leg")[:2] - base))
+        assert d["straight"] < 0.55 and d["difficult"] < 0.6
+        assert d["far"] > TL.REACH + 0.1           # a centre grasp is out of reach
+    task = make_task("table_leg", family="difficult")
+    task.reset(0)
+    assert task.model.body("prop") is not None       # the batten the leg leans on
+
+
+def test_unknown_family_and_option_are_clear_errors():
+    with pytest.raises(LfdkitError, match="unknown layout family 'wobbly'"):
+        make_task("table_leg", family="wobbly")
+    with pytest.raises(LfdkitError, match="does not take"):
+        make_task("reach", family="far")
+
+
+def test_existing_tasks_keep_their_single_arm_at_the_origin():
+    task = make_task("box_stack")
+    task.reset(0)
+    assert task.arms == ("right",)
+    np.testing.assert_array_equal(task.model.body("right_link0").pos, [0.0, 0.0, 0.0])
+    leg = make_task("table_leg")
+    leg.reset(0)
+    np.testing.assert_array_equal(leg.model.body("left_link0").pos, TL.BASES["left"])
+    np.testing.assert_array_equal(leg.frame_pose("torso"), [0, 0, 0, 1, 0, 0, 0])
+
+
+def test_bad_command_unknown_arm_raises_and_changes_nothing():
+    task = make_task("table_leg")
+    task.reset(0)
+    task.step(Command(gripper=0.5, arm="left"))
+    before = _state(task)
+    with pytest.raises(CommandError, match="unknown arm 'middle'"):
+        task.step(Command(gripper=0.2, arm="middle"))
+    after = _state(task)
+    for x, y in zip(before[:4], after[:4], strict=True):
+        np.testing.assert_array_equal(x, y)
+    for arm in before[4]:
+        for key, val in before[4][arm].items():
+            np.testing.assert_array_equal(val, after[4][arm][key])
+
+
+def _place_leg(task, pos, quat):
+    m, d = task.model, task.data
+    adr = m.jnt_qposadr[m.joint("leg_joint").id]
+    d.qpos[adr:adr + 3] = pos
+    d.qpos[adr + 3:adr + 7] = quat
+    d.qvel[m.jnt_dofadr[m.joint("leg_joint").id]:][:6] = 0.0
+    mujoco.mj_forward(m, d)
+
+
+def _upright_over(task, local_xy, lift=0.0):
+    """Pose for the leg standing upright with its screw's tip at ``local_xy`` (plate frame) on
+    a hole's bottom (``lift`` higher)."""
+    top = task.frame_pose("tabletop")
+    tip = _pose.compose(top, np.r_[local_xy, TL.BOTTOM + lift, 1.0, 0.0, 0.0, 0.0])
+    return tip[:3] + [0.0, 0.0, TL.TIP], top[3:]
+
+
+def test_the_thread_engages_only_in_a_hole():
+    task = make_task("table_leg")
+    task.reset(0)
+    # Upright on the plate's surface 4 cm beside the target hole: the screw rests on the wood.
+    pos, q = _upright_over(task, TL.HOLES[0] + [0.04, 0.04], lift=TL.POCKET + 0.001)
+    _place_leg(task, pos, q)
+    for _ in range(30):
+        task.step(Command(arm="right"))
+    assert task.engaged is None
+    assert task.frame_pose("leg")[2] > pos[2] - 0.005       # it did not sink into the wood
+    # In the hole: the thread engages without a jump.
+    pos, q = _upright_over(task, TL.HOLES[0], lift=0.001)
+    _place_leg(task, pos, q)
+    for _ in range(30):
+        task.step(Command(arm="right"))
+    assert task.engaged == 0
+    np.testing.assert_allclose(task.frame_pose("leg")[:3], pos, atol=0.004)
+
+
+def _grasp_leg(task, t):
+    leg = task.frame_pose("leg")
+    u = _pose.quat_to_mat(leg[3:])[:, 2]
+    q = yaw_down(float(np.arctan2(u[1], u[0])))
+    t.move("approach leg", leg[:3] + [0, 0, 0.12], q)
+    t.move("approach leg", leg[:3] + [0, 0, TL.GRASP_DZ], speed=0.6)
+    t.grip("grasp leg", 0.0, force=20.0)
+
+
+def test_a_held_leg_falls_when_the_gripper_opens():
+    """Grasp by friction only: lift the leg, open the gripper, it drops."""
+    task = make_task("table_leg")
+    t = Teacher(task, 0)
+    t.start()
+    assert not any(task.data.eq_active[w] for w in task._welds)      # no weld holds it
+    _grasp_leg(task, t)
+    t.move("lift leg", t.pose[:3] + [0, 0, 0.15])
+    assert task.frame_pose("leg")[2] > 0.12 and task.grasping("leg", "right")
+    t.grip("release leg", 1.0, duration=0.6)
+    assert task.frame_pose("leg")[2] < 0.05 and not task.grasping("leg", "right")
+
+
+def test_teacher_demo_succeeds_with_arm_switches_and_gapless_ground_truth():
+    task = make_task("table_leg")
+    task.reset(3)
+    assert not task.success()
+    demo, ok = teach(task, seed=3)
+    assert ok and task.success() and task.depth >= TL.TIGHT_DEPTH - 0.001
+    demo.validate()
+    _check_cover(demo)
+    _check_arms(demo)
+    assert demo.meta["source"] == "teacher" and demo.meta["layout"]["family"] == "straight"
+    labels = [s.label for s in demo.truth]
+    for want in ("approach leg", "grasp leg", "lift leg", "insert leg", "grasp top",
+                 "hold tabletop", "screw", "release top", "retreat"):
+        assert want in labels, want
+    assert labels.index("insert leg") < labels.index("grasp top") < labels.index("screw")
+    arm_of = {s.label: s.arm for s in demo.truth}
+    assert arm_of["grasp leg"] == "right" and arm_of["screw"] == "left"
+    assert arm_of["hold tabletop"] == "right"
+    hold = [s for s in demo.truth if s.label == "hold tabletop"]
+    assert hold[0].control == ("position", "position", "force")
+    assert {"tabletop", "leg", "hole", "torso"} <= set(demo.frame_names())
+
+
+def _missed_grasp(task, t):
+    """The nominal grasp 4.5 cm to the side of the leg: the fingers close on nothing."""
+    leg = task.frame_pose("leg")
+    u = _pose.quat_to_mat(leg[3:])[:, 2]
+    side = 0.045 * np.array([-u[1], u[0], 0.0])
+    q = yaw_down(float(np.arctan2(u[1], u[0])))
+    t.move("approach leg", leg[:3] + side + [0, 0, 0.12], q)
+    t.move("approach leg", leg[:3] + side + [0, 0, TL.GRASP_DZ], speed=0.6)
+    t.grip("grasp leg", 0.0, force=20.0)
+    t.move("lift leg", t.pose[:3] + [0, 0, 0.05])
+
+
+def test_correction_after_a_missed_grasp_regrasps_and_succeeds():
+    task = make_task("table_leg")
+    rollout = Teacher(task, 4)
+    rollout.start()
+    _missed_grasp(task, rollout)
+    assert not task.grasping("leg", "right")
+    demo, ok = correct(task, seed=4)
+    assert ok and task.success()
+    demo.validate()
+    _check_cover(demo)
+    assert demo.meta["source"] == "correction"
+    assert demo.events[0].kind == "correction_start" and demo.events[0].time == 0.0
+    labels = [s.label for s in demo.truth]
+    assert labels[0] == "release leg" and "grasp leg" in labels and "screw" in labels
+
+
+def test_correction_needs_a_reactive_task():
+    task = make_task("reach")
+    task.reset(0)
+    with pytest.raises(LfdkitError, match="no reactive teacher script"):
+        correct(task, seed=0)
+
+
+def test_switch_arm_records_an_event_and_keeps_the_other_arm_still():
+    task = make_task("table_leg")
+    t = Teacher(task, 0)
+    t.start()
+    t.move("reach", t.pose[:3] + [0.0, 0.05, -0.1])
+    right = task.observe().ee_pose["right"][:3].copy()
+    t.switch_arm("left")
+    t.move("reach", t.pose[:3] + [0.0, -0.05, -0.1])
+    assert t.events[-1].kind == "arm_switch" and t.events[-1].arm == "left"
+    np.testing.assert_allclose(task.observe().ee_pose["right"][:3], right, atol=0.003)
+    with pytest.raises(LfdkitError, match="no arm 'middle'"):
+        t.switch_arm("middle")
+    demo = t.finish()
+    _check_arms(demo)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("family", ["far", "difficult"])
+def test_teacher_demonstrates_far_and_difficult_layouts(family):
+    for seed in range(3):
+        task = make_task("table_leg", family=family)
+        demo, ok = teach(task, seed)
+        assert ok, (family, seed)
+        _check_cover(demo)
+        _check_arms(demo)
+        labels = [s.label for s in demo.truth]
+        if family == "far":
+            assert labels[:4] == ["approach leg end", "grasp leg end", "pull leg", "release leg"]
+
+
+@pytest.mark.slow
+def test_teacher_succeeds_on_straight_layouts():
+    task = make_task("table_leg")
+    ok = sum(teach(task, seed)[1] for seed in range(50))
+    assert ok >= 49
