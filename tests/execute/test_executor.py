@@ -86,3 +86,32 @@ def test_timeout_is_reported_and_never_hangs(skill):
     w.reset(3)
     r = execute(skill, w, max_seconds=30.0, min_stuck_seconds=1.0, stuck_factor=0.1)
     assert r.reason == "stuck in a node"
+
+
+def test_observation_features_equal_state_features():
+    """The executor's direct features equal the graph's, built through a Demonstration
+    (object, offset and cylindrical frames; a tare)."""
+    from _point_world import Obs
+
+    from lfdkit.data import Demonstration
+    from lfdkit.data.frames import Frame
+    from lfdkit.execute.executor import observation_features
+    from lfdkit.structure.sequence_graph import state_features
+
+    rng = np.random.default_rng(0)
+    q = rng.normal(size=4)
+    q /= np.linalg.norm(q)
+    cyl = Frame("edge", "cylindrical", "a", (0.01, -0.02, 0.03, *q))
+    frames = [Frame.world(), Frame.of_object("a"), Frame.of_object("b"), cyl]
+    for _ in range(5):
+        def pose():
+            r = rng.normal(size=4)
+            return np.r_[rng.normal(size=3) * 0.3, r / np.linalg.norm(r)]
+        o = Obs(0.0, {"right": pose()}, {"right": float(rng.uniform())},
+                {"right": rng.normal(size=6)}, {"a": pose(), "b": pose()})
+        tare = rng.normal(size=6)
+        ch = {k: np.asarray(v, float)[None] for k, v in o.channels().items()}
+        one = Demonstration(np.zeros(1), ch, frames=[cyl])
+        want = state_features(one, [f.name for f in frames], "right", tare=tare)[0]
+        got = observation_features(o, frames, "right", tare)
+        np.testing.assert_allclose(got, want, atol=1e-12)

@@ -28,7 +28,7 @@ import numpy as np
 from lfdkit.data import transforms as tf
 from lfdkit.data.demonstration import Demonstration
 from lfdkit.execute.primitives import build_primitive
-from lfdkit.structure.sequence_graph import END, SequenceGraph, state_features
+from lfdkit.structure.sequence_graph import END, SequenceGraph
 from lfdkit.structure.skill import Skill, SkillError
 
 __all__ = ["REASONS", "Command", "Rollout", "World", "execute"]
@@ -90,6 +90,34 @@ def _frame_pose(frame, obs) -> np.ndarray:
     return frame.pose_from(None if frame.kind == "world" else obs.objects[frame.parent])
 
 
+def _rotation_matrix(q: np.ndarray) -> np.ndarray:
+    """``R (3, 3)`` of a unit quaternion ``(w, x, y, z)``."""
+    w, x, y, z = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def observation_features(obs, frames: list, arm: str, tare: np.ndarray) -> np.ndarray:
+    """:func:`~lfdkit.structure.sequence_graph.state_features` of one observation, computed
+    directly (the executor's hot path): the hand's position in each frame (cylindrical frames
+    as ``(r, theta, h)``), the world force relative to ``tare (6,)``, the gripper opening."""
+    p = np.asarray(obs.ee_pose[arm], dtype=float)[:3]
+    parts = []
+    for f in frames:
+        if f.kind == "world":
+            local = p
+        else:
+            fp = f.pose_from(obs.objects[f.parent])
+            local = _rotation_matrix(fp[3:] / np.linalg.norm(fp[3:])).T @ (p - fp[:3])
+        if f.cylindrical:
+            local = np.array([np.hypot(local[0], local[1]),
+                              np.arctan2(local[1], local[0]), local[2]])
+        parts.append(local)
+    force = np.asarray(obs.wrench[arm], dtype=float)[:3] - np.asarray(tare, dtype=float)[:3]
+    return np.concatenate([*parts, force, [_opening(obs, arm)]])
+
+
 def _opening(obs, arm: str) -> float:
     g = getattr(obs, "gripper", None)
     if isinstance(g, dict) and arm in g:
@@ -149,14 +177,11 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
 
     obs = world.observe()
     tare = np.asarray(obs.wrench[arm], dtype=float).copy()
-    # frames a demo must declare: all but the world and the plain object frames
-    frame_objs = [f for f in frames.values() if f.kind != "world" and not (
-        f.kind == "object" and f.name == f.parent and np.allclose(f.offset, tf.IDENTITY))]
+
+    feature_frames = [frames[f] for f in graph.frames_]
 
     def features(o) -> np.ndarray:
-        ch = {k: np.asarray(v, dtype=float)[None] for k, v in o.channels().items()}
-        one = Demonstration(np.array([float(o.t)]), ch, frames=frame_objs)
-        return state_features(one, graph.frames_, arm, tare=tare)[0]
+        return observation_features(o, feature_frames, arm, tare)
 
     observations = [obs]
     node = graph.start(features(obs))
