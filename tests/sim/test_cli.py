@@ -15,7 +15,7 @@ def test_tasks_json(capsys):
     assert main(["tasks", "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)
     names = {r["name"] for r in rows}
-    assert {"reach", "push", "box_stack"} <= names
+    assert {"reach", "push", "box_stack", "table_leg"} <= names
     assert all(r["description"] for r in rows)
 
 
@@ -32,6 +32,18 @@ def test_teach_appends_successful_demos(tmp_path, capsys):
 def test_teach_unknown_task_is_a_clean_error(tmp_path, capsys):
     assert main(["teach", "nope", "-n", "1", "-o", str(tmp_path / "x.h5")]) == 1
     assert "unknown task" in capsys.readouterr().err
+
+
+def test_teach_family_option(tmp_path, capsys):
+    out = tmp_path / "far.h5"
+    assert main(["teach", "table_leg", "-n", "1", "--seed", "2", "--family", "far", "-o",
+                 str(out)]) == 0
+    assert "1 of 1 demonstrations of table_leg (far)" in capsys.readouterr().out
+    demo = DemoStore(out, create=False).read(0)
+    assert demo.meta["layout"]["family"] == "far"
+    assert any(e.kind == "arm_switch" for e in demo.events)
+    assert main(["teach", "reach", "-n", "1", "--family", "far", "-o", str(out)]) == 1
+    assert "does not take" in capsys.readouterr().err
 
 
 def _gl_works() -> bool:

@@ -325,11 +325,15 @@ class Teacher:
         channels = {k: np.stack([r[k] for r in self._rows]) for k in keys}
         t = np.arange(n) / self.record_hz
         frames = list(self.task.extra_frames().values())
+        # ``seed`` is the layout's (what a renderer rebuilds the scene from); a correction's
+        # style seed can differ from it and is kept as ``teacher_seed``.
+        layout_seed = self.seed if self.task.seed is None else int(self.task.seed)
+        extra = {} if layout_seed == self.seed else {"teacher_seed": self.seed}
         return Demonstration.from_arrays(
-            t, channels, task=self.task.name, seed=self.seed, source=source,
+            t, channels, task=self.task.name, seed=layout_seed, source=source,
             annotations={TRUTH: list(self._segments)}, frames=frames, events=list(self.events),
             layout=_jsonable(self.task.layout), record_hz=self.record_hz,
-            success=bool(self.task.success()))
+            success=bool(self.task.success()), **extra)
 
 
 def _jsonable(x: object) -> object:
