@@ -105,8 +105,13 @@ def test_reaches_the_goal_in_a_moved_and_turned_box_frame(fsa):
     # the unshifted lift ends where it was demonstrated, in the world
     assert np.linalg.norm(r.demo.channels["ee_pose/right"][-1, :3] - LIFT) < 0.01
     # the gripper followed the exemplar's profile: open while reaching, closing while lifting
-    assert r.demo.channels["gripper/right"][seg.end - 1, 0] == pytest.approx(1.0)
-    assert r.demo.channels["gripper/right"][-1, 0] == pytest.approx(0.2, abs=0.02)
+    # (by default closed outright once the recorded opening is below 90 % of the widest)
+    grip = r.demo.channels["gripper/right"][:, 0]
+    assert grip[seg.end - 1] == 1.0 and grip[-1] == 0.0
+    recorded = fsa.exemplars(1)[0].gripper[:, 0]
+    assert (grip[seg.end:] == 0.0).sum() == pytest.approx((recorded < 0.9).sum(), abs=1)
+    profile = replay(fsa, BoxWorld(box), gripper="profile")
+    assert profile.demo.channels["gripper/right"][-1, 0] == pytest.approx(0.2, abs=0.02)
     # executed at the control rate: one command per world.dt for each exemplar's duration
     assert r.steps == len(world.commands) == 39 + 29
     r.demo.validate()

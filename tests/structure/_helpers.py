@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from lfdkit.structure.exemplar import Exemplar
+from lfdkit.structure.exemplar import Exemplar, feature_width
 
 ARMS = ["right"]
 OBJECTS = ["cup"]
-WIDTH = 8 * len(ARMS) + 7 * len(OBJECTS)
+WIDTH = feature_width(ARMS, OBJECTS)
 
 
 def exemplar(label, frame="none", duration=1.0, *, demo=0, index=0, first=None, last=None,

@@ -2,11 +2,14 @@
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from lfdkit.data import Demonstration, Segment
 from lfdkit.data import transforms as tf
 from lfdkit.sim.types import Observation
 from lfdkit.structure.exemplar import (
+    GRIPPER_SCALE,
+    ROTATION_SCALE,
     demo_features,
     exemplars_from_demos,
     feature_names,
@@ -34,7 +37,7 @@ def test_feature_layout_and_observation_equals_demo_row():
     demo, _ = two_arm_demo()
     arms, objects = ["right", "left"], ["leg"]
     f = demo_features(demo, arms, objects)
-    assert f.shape == (len(demo), 8 * 2 + 7) == (len(demo), len(feature_names(arms, objects)))
+    assert f.shape == (len(demo), 13 * 2 + 12) == (len(demo), len(feature_names(arms, objects)))
     i = 7
     row = {k: v[i] for k, v in demo.channels.items()}
     assert np.array_equal(observation_features(row, arms, objects), f[i])
@@ -43,11 +46,26 @@ def test_feature_layout_and_observation_equals_demo_row():
                       {a: np.zeros(6) for a in arms}, np.zeros(2),
                       {"leg": demo.channels["objects/leg"][i]})
     assert np.array_equal(observation_features(obs, arms, objects), f[i])
-    # order: right pose, right gripper, left pose (sign-flipped to qw >= 0), left gripper, leg
-    assert np.array_equal(f[i, :7], demo.channels["ee_pose/right"][i])
-    assert f[i, 7] == demo.channels["gripper/right"][i, 0]
-    assert np.array_equal(f[i, 8:15], np.r_[demo.channels["ee_pose/left"][i, :3], 1, 0, 0, 0])
-    assert np.array_equal(f[i, 16:], demo.channels["objects/leg"][i])
+
+    # order: right pose, right gripper, left pose, left gripper, leg; rotations as matrices
+    def pose(p):
+        return np.r_[p[:3], ROTATION_SCALE * Rotation.from_quat(
+            p[3:], scalar_first=True).as_matrix().ravel()]
+
+    ch = demo.channels
+    want = np.r_[pose(ch["ee_pose/right"][i]), GRIPPER_SCALE * ch["gripper/right"][i],
+                 pose(ch["ee_pose/left"][i]), GRIPPER_SCALE * ch["gripper/left"][i],
+                 pose(ch["objects/leg"][i])]
+    assert np.allclose(f[i], want, atol=1e-12)
+    # q and -q are one rotation: one feature vector
+    flipped = dict(row, **{"ee_pose/left": np.r_[row["ee_pose/left"][:3],
+                                                 -row["ee_pose/left"][3:]]})
+    assert np.allclose(observation_features(flipped, arms, objects), f[i], atol=1e-12)
+    # 10 degrees of rotation count like 0.1 * 2 sqrt(2) sin(5 deg) = 2.5 cm
+    turned = dict(row, **{"objects/leg": tf.compose(row["objects/leg"], np.r_[
+        0, 0, 0, np.cos(np.radians(5)), 0, 0, np.sin(np.radians(5))])})
+    d = np.linalg.norm(observation_features(turned, arms, objects) - f[i])
+    assert d == pytest.approx(0.1 * 2 * np.sqrt(2) * np.sin(np.radians(5)))
 
 
 def test_exemplars_from_demos():

@@ -14,7 +14,9 @@ At each node:
 3. plan the trajectory at ``plan_dt`` (0.1 s) and execute it: the pose between the knots is
    interpolated at the world's control period ``world.dt`` (linear in position, slerp in
    orientation), with the exemplar's gripper opening profile (time-scaled to the plan's
-   duration); only the exemplar's arm is commanded, so the other holds;
+   duration; closing or opening by default, see ``gripper`` in :func:`replay`); only the
+   exemplar's arm is commanded, so the other holds; then the last pose is
+   held until the hand is there (``settle_tolerance``, at most ``settle_seconds``);
 4. classify the transition on the observation reached (:meth:`FSA.next_node`).
 
 It stops at END (success = ``world.success()``), when ``max_seconds`` have passed
@@ -64,7 +66,8 @@ class FSARollout(Rollout):
     nodes : ``(node id, seconds since start when entered)``, one per visit (START and END not
         listed).  names : each visit's node name ("right:3", "right:3.a"; ASM: the category).
     labels : each visit's motion category.  exemplars : each visit's chosen exemplar as
-        ``(demo, position)`` in the skill's exemplar sequences.
+        ``(demo, position)`` in the skill's exemplar sequences.  goals : each visit's planned
+        (shifted) goal pose ``(7,)``, world frame.
     reason : None on success, else one of :data:`FSA_REASONS` or the world's failure hint.
     info : ``visits`` (name -> count), ``ended`` (END reached), ``executor_reason``, ``hint``.
     demo : the trajectory, with ``annotations["replay"]``: one segment per visit.
@@ -73,6 +76,7 @@ class FSARollout(Rollout):
     names: list[str] = field(default_factory=list)
     labels: list[str] = field(default_factory=list)
     exemplars: list[tuple[int, int]] = field(default_factory=list)
+    goals: list[np.ndarray] = field(default_factory=list)
 
 
 @dataclass
@@ -84,6 +88,7 @@ class Plan:
     poses: np.ndarray
     goal: np.ndarray
     exemplar: Exemplar
+    close_below: float | None = None
 
     @property
     def duration(self) -> float:
@@ -91,7 +96,8 @@ class Plan:
 
     def at(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Poses ``(n, 7)`` and gripper openings ``(n,)`` at ``times (n,)`` (clipped to the
-        plan): linear in position, slerp in orientation, the exemplar's opening time-scaled."""
+        plan): linear in position, slerp in orientation, the exemplar's opening time-scaled
+        (with ``close_below`` set: 0 where it is below that, else 1)."""
         times = np.clip(np.asarray(times, dtype=float), 0.0, self.duration)
         pos = np.stack([np.interp(times, self.t, self.poses[:, c]) for c in range(3)], axis=1)
         if len(self.t) > 1:
@@ -101,6 +107,8 @@ class Plan:
         ex = self.exemplar
         scale = ex.duration / self.duration if self.duration > 0 else 0.0
         grip = np.interp(times * scale, ex.t, ex.gripper[:, 0])
+        if self.close_below is not None:
+            grip = np.where(grip < self.close_below, 0.0, 1.0)
         return np.c_[pos, quat], np.clip(grip, 0.0, 1.0)
 
 
@@ -173,7 +181,9 @@ def replay(skill_or_structure: Any, world: Any, *, command_type: type | None = N
            max_seconds: float | None = None, plan_dt: float = 0.1,
            max_node_visits: int | None = None,
            halt: Callable[[Any, str], bool] | None = None, random_state: Any = None,
-           record: bool = True, dmp: Mapping[str, Any] | None = None) -> FSARollout:
+           record: bool = True, dmp: Mapping[str, Any] | None = None,
+           settle_seconds: float = 1.0, settle_tolerance: float = 0.005,
+           gripper: str = "binary", close_below: float = 0.9) -> FSARollout:
     """Run an FSA or ASM skill in ``world`` (already reset) until END or a limit (module
     docstring) and return the :class:`FSARollout`.
 
@@ -194,13 +204,26 @@ def replay(skill_or_structure: Any, world: Any, *, command_type: type | None = N
         accepted so that callers pass one seed everywhere.
     record : keep the trajectory as ``rollout.demo``.
     dmp : CartesianDMP parameters over :data:`DMP_DEFAULTS`.
+    settle_seconds, settle_tolerance : after its plan, a primitive keeps commanding the plan's
+        last pose until the hand is within ``settle_tolerance`` m of it, for at most
+        ``settle_seconds`` (a tracking controller lags; a kinematic world needs no step).
+    gripper, close_below : "binary" (default): command closing (0) while the exemplar's
+        recorded opening is below ``close_below`` times the widest opening recorded for its arm,
+        else opening (1); "profile": command the recorded opening itself. The recording is the
+        *measured* opening: fingers stopped by the object read as partly open, and a
+        position-controlled gripper commanded there would hold the object with no force.
     """
+    if gripper not in ("binary", "profile"):
+        raise LfdkitError(f"replay: gripper must be 'binary' or 'profile', got {gripper!r}")
     del random_state
     policy, skill = _policy(skill_or_structure)
     arms, objects = _layout(policy, arms, objects)
     command_type = command_type or Command
     frames = {f.name: f for f in (skill.frames if skill is not None else [])}
     seqs = policy.sequences_
+    widest: dict[str, float] = {}
+    for e in (e for sq in seqs for e in sq):
+        widest[e.arm] = max(widest.get(e.arm, 0.0), float(e.gripper.max()))
     if max_seconds is None:
         max_seconds = 3.0 * max(sum(e.duration for e in s) for s in seqs)
     if max_node_visits is None:
@@ -249,9 +272,17 @@ def replay(skill_or_structure: Any, world: Any, *, command_type: type | None = N
         plan = plan_exemplar(ex, np.asarray(obs.ee_pose[ex.arm], dtype=float),
                              frame_pose(ex.frame, obs) if ex.shifted else None,
                              plan_dt=plan_dt, dmp=dmp)
+        if gripper == "binary":
+            plan.close_below = close_below * widest[ex.arm]
+        out.goals.append(plan.goal.copy())
         n_steps = max(1, int(round(plan.duration / dt)))
         poses, grips = plan.at(dt * np.arange(1, n_steps + 1))
-        for pose, grip in zip(poses, grips, strict=True):
+        n_settle = int(round(settle_seconds / dt))
+        for k in range(n_steps + n_settle):
+            if k >= n_steps and float(np.linalg.norm(
+                    np.asarray(obs.ee_pose[ex.arm])[:3] - poses[-1, :3])) < settle_tolerance:
+                break  # the plan's end is reached
+            pose, grip = poses[min(k, n_steps - 1)], grips[min(k, n_steps - 1)]
             if float(obs.t) - t0 >= max_seconds:
                 reason = "timeout"
                 break

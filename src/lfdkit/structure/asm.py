@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from lfdkit.structure.exemplar import Exemplar, StructureError
+from lfdkit.structure.exemplar import Exemplar, StructureError, feature_width
 from lfdkit.structure.fsa import END, _exemplars, _names
 
 __all__ = ["ASM"]
@@ -62,7 +62,7 @@ class ASM:
     def _check_layout(self) -> None:
         width = self.first_obs_.shape[1]
         if self.arms_ is not None and self.objects_ is not None and \
-                8 * len(self.arms_) + 7 * len(self.objects_) != width:
+                feature_width(self.arms_, self.objects_) != width:
             raise StructureError("arms", f"{len(self.arms_)} arms and {len(self.objects_)} "
                                  f"objects do not make the exemplars' {width} features")
 

@@ -12,13 +12,18 @@ Observation feature vector
 :func:`observation_features` (one observation) and :func:`demo_features` (every sample of a
 demonstration) produce the same vector, used at learning and at replay time::
 
-    for arm in arms (in the order given):      x, y, z, qw, qx, qy, qz   ee_pose/<arm>   (7)
-                                               opening                  gripper/<arm>   (1)
-    for name in objects (in the order given):  x, y, z, qw, qx, qy, qz   objects/<name>  (7)
+    for arm in arms (in the order given):      x, y, z, c * R (9, row-major)   ee_pose/<arm>
+                                               g * opening                     gripper/<arm>
+    for name in objects (in the order given):  x, y, z, c * R (9, row-major)   objects/<name>
 
-so ``d = 8 len(arms) + 7 len(objects)``; positions in metres (world frame), openings in [0, 1].
-Each quaternion is put in the hemisphere ``qw >= 0`` (``q`` and ``-q`` are one rotation, and a
-nearest-neighbour distance must not see them apart). A missing gripper channel reads as 1 (open).
+so ``d = 13 len(arms) + 12 len(objects)`` (:func:`feature_width`); positions in metres (world
+frame), ``R`` the pose's rotation matrix, ``c =`` :data:`ROTATION_SCALE` (0.1 m) and
+``g =`` :data:`GRIPPER_SCALE` (0.1 m). The rotation enters as its matrix, not its quaternion:
+``q`` and ``-q`` are one rotation, and no choice of sign is continuous everywhere (a gripper
+pointing down has ``qw ~ 0``, where "``qw >= 0``" flips with noise). The scales make the
+Euclidean distance of the nearest-neighbour choices compare like with like: 1 cm of position,
+about 4 degrees of rotation (``|dR|_F = 2 sqrt(2) sin(theta / 2)``) and 10 % of the gripper's
+opening each count about 1 cm. A missing gripper channel reads as 1 (open).
 """
 
 from __future__ import annotations
@@ -34,11 +39,16 @@ from lfdkit.data.demonstration import Demonstration
 from lfdkit.data.segment import Segment
 from lfdkit.errors import LfdkitError
 
-__all__ = ["UNSHIFTED_FRAMES", "Exemplar", "StructureError", "demo_features",
-           "exemplars_from_demos", "feature_names", "observation_features"]
+__all__ = ["GRIPPER_SCALE", "ROTATION_SCALE", "UNSHIFTED_FRAMES", "Exemplar", "StructureError",
+           "demo_features", "exemplars_from_demos", "feature_names", "feature_width",
+           "observation_features"]
 
 UNSHIFTED_FRAMES = ("none", "torso", "world")
 """Frames whose goals replay unshifted, in world coordinates (the torso does not move)."""
+ROTATION_SCALE = 0.1
+"""Metres per unit of rotation-matrix entry in the observation features."""
+GRIPPER_SCALE = 0.1
+"""Metres per unit of gripper opening in the observation features."""
 
 
 class StructureError(LfdkitError, ValueError):
@@ -51,9 +61,14 @@ class StructureError(LfdkitError, ValueError):
         self.message = message
 
 
+def feature_width(arms: Sequence[str], objects: Sequence[str]) -> int:
+    """Length of the observation feature vector: ``13 len(arms) + 12 len(objects)``."""
+    return 13 * len(arms) + 12 * len(objects)
+
+
 def feature_names(arms: Sequence[str], objects: Sequence[str]) -> list[str]:
-    """The names of the observation features, in order (``"ee_pose/right.qw"``, ...)."""
-    pose = ("x", "y", "z", "qw", "qx", "qy", "qz")
+    """The names of the observation features, in order (``"ee_pose/right.r01"``, ...)."""
+    pose = ("x", "y", "z", *(f"r{i}{j}" for i in range(3) for j in range(3)))
     out = []
     for arm in arms:
         out += [f"ee_pose/{arm}.{c}" for c in pose] + [f"gripper/{arm}"]
@@ -62,11 +77,13 @@ def feature_names(arms: Sequence[str], objects: Sequence[str]) -> list[str]:
     return out
 
 
-def _canonical(pose: np.ndarray) -> np.ndarray:
-    pose = np.array(pose, dtype=float)
-    flip = pose[..., 3:4] < 0.0
-    pose[..., 3:7] = np.where(flip, -pose[..., 3:7], pose[..., 3:7])
-    return pose
+def _pose_features(pose: np.ndarray) -> np.ndarray:
+    """``(..., 7)`` poses -> ``(..., 12)``: position, ``ROTATION_SCALE *`` rotation matrix."""
+    pose = np.asarray(pose, dtype=float)
+    flat = pose.reshape(-1, 7)
+    rot = tf.as_rotation(flat).as_matrix().reshape(len(flat), 9)
+    return np.concatenate([flat[:, :3], ROTATION_SCALE * rot], axis=1).reshape(
+        *pose.shape[:-1], 12)
 
 
 def _from_channels(ch: Mapping[str, Any], arms: Sequence[str], objects: Sequence[str],
@@ -88,24 +105,27 @@ def _from_channels(ch: Mapping[str, Any], arms: Sequence[str], objects: Sequence
 
     parts = []
     for arm in arms:
-        parts.append(_canonical(get(f"ee_pose/{arm}", 7)))
-        parts.append(get(f"gripper/{arm}", 1, 1.0))
+        parts.append(_pose_features(get(f"ee_pose/{arm}", 7)))
+        parts.append(GRIPPER_SCALE * get(f"gripper/{arm}", 1, 1.0))
     for name in objects:
-        parts.append(_canonical(get(f"objects/{name}", 7)))
+        parts.append(_pose_features(get(f"objects/{name}", 7)))
     return np.concatenate(parts, axis=-1)
 
 
 def observation_features(obs: Any, arms: Sequence[str], objects: Sequence[str]) -> np.ndarray:
-    """The feature vector ``(8 len(arms) + 7 len(objects),)`` of one observation.
+    """The feature vector ``(13 len(arms) + 12 len(objects),)`` of one observation.
 
     ``obs`` is an observation with ``channels()`` (:class:`lfdkit.sim.Observation`) or a mapping
     of channel name -> row (one sample of a demonstration, e.g. ``{"ee_pose/right": (7,),
     "gripper/right": (1,), "objects/leg": (7,)}``). Order and units: module docstring.
 
-    >>> row = {"ee_pose/right": [0.1, 0, 0.3, -1, 0, 0, 0], "gripper/right": [0.5],
+    >>> row = {"ee_pose/right": [0.1, 0, 0.3, 0, 1, 0, 0], "gripper/right": [0.5],
     ...        "objects/leg": [0.4, 0.1, 0, 1, 0, 0, 0]}
-    >>> observation_features(row, ["right"], ["leg"]).tolist()
-    [0.1, 0.0, 0.3, 1.0, -0.0, -0.0, -0.0, 0.5, 0.4, 0.1, 0.0, 1.0, 0.0, 0.0, 0.0]
+    >>> f = observation_features(row, ["right"], ["leg"])
+    >>> f.shape, f[:3].tolist(), np.round(f[3:12] / ROTATION_SCALE, 6).tolist()
+    ((25,), [0.1, 0.0, 0.3], [1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0])
+    >>> float(f[12]), f[13:16].tolist()
+    (0.05, [0.4, 0.1, 0.0])
     """
     ch = obs.channels() if hasattr(obs, "channels") and callable(obs.channels) else obs
     return _from_channels(ch, arms, objects, None)

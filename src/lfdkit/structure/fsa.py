@@ -60,7 +60,7 @@ import numpy as np
 from scipy.stats import ks_2samp
 
 from lfdkit.data import transforms as tf
-from lfdkit.structure.exemplar import Exemplar, StructureError
+from lfdkit.structure.exemplar import Exemplar, StructureError, feature_width
 from lfdkit.structure.transition import CLASSIFIERS, TransitionClassifier, make_estimator
 
 __all__ = ["CRITERIA", "END", "FSA", "START", "FSANode", "SplitCandidate", "split_candidates"]
@@ -258,7 +258,7 @@ class FSA:
         self.arms_ = None if arms is None else [str(a) for a in arms]
         self.objects_ = None if objects is None else [str(o) for o in objects]
         if arms is not None and objects is not None:
-            want = 8 * len(self.arms_) + 7 * len(self.objects_)
+            want = feature_width(self.arms_, self.objects_)
             if want != width:
                 raise StructureError("arms", f"{len(self.arms_)} arms and "
                                      f"{len(self.objects_)} objects make {want} features, "
