@@ -115,3 +115,19 @@ def test_observation_features_equal_state_features():
         want = state_features(one, [f.name for f in frames], "right", tare=tare)[0]
         got = observation_features(o, frames, "right", tare)
         np.testing.assert_allclose(got, want, atol=1e-12)
+
+
+def test_quaternion_helpers_match_transforms():
+    """The executor's NumPy slerp and product agree with lfdkit.data.transforms (scipy)."""
+    from lfdkit.data import transforms as tf
+    from lfdkit.execute.primitives import quat_mul, quat_slerp
+
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        a, b = (q / np.linalg.norm(q) for q in rng.normal(size=(2, 4)))
+        s = float(rng.uniform())
+        want = tf.slerp([0.0, 1.0], np.stack([a, b if a @ b >= 0 else -b]), [s])[0]
+        got = quat_slerp(a, b, s)
+        assert abs(abs(float(got @ want)) - 1.0) < 1e-12
+        want = tf.compose(np.r_[0, 0, 0, a], np.r_[0, 0, 0, b])[3:]
+        assert abs(abs(float(quat_mul(a, b) @ want)) - 1.0) < 1e-12

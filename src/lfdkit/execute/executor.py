@@ -27,7 +27,7 @@ import numpy as np
 
 from lfdkit.data import transforms as tf
 from lfdkit.data.demonstration import Demonstration
-from lfdkit.execute.primitives import build_primitive
+from lfdkit.execute.primitives import build_primitive, quat_mul
 from lfdkit.structure.sequence_graph import END, SequenceGraph
 from lfdkit.structure.skill import Skill, SkillError
 
@@ -86,8 +86,23 @@ class Rollout:
 
 
 def _frame_pose(frame, obs) -> np.ndarray:
-    """The frame's world pose ``(7,)`` in observation ``obs``."""
-    return frame.pose_from(None if frame.kind == "world" else obs.objects[frame.parent])
+    """The frame's world pose ``(7,)`` in observation ``obs`` (what
+    :meth:`~lfdkit.data.frames.Frame.pose_from` computes, without scipy's per-call cost)."""
+    if frame.kind == "world":
+        return tf.IDENTITY.copy()
+    parent = np.asarray(obs.objects[frame.parent], dtype=float)
+    off = np.asarray(frame.offset, dtype=float)
+    if np.array_equal(off, tf.IDENTITY):
+        return parent
+    qp = parent[3:] / np.linalg.norm(parent[3:])
+    return np.r_[parent[:3] + _rotation_matrix(qp) @ off[:3], quat_mul(qp, off[3:])]
+
+
+def _in_frame(frame_pose: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """World ``pose (7,)`` expressed in the frame at ``frame_pose (7,)``."""
+    q = frame_pose[3:] / np.linalg.norm(frame_pose[3:])
+    conj = np.r_[q[0], -q[1:]]
+    return np.r_[_rotation_matrix(q).T @ (pose[:3] - frame_pose[:3]), quat_mul(conj, pose[3:])]
 
 
 def _rotation_matrix(q: np.ndarray) -> np.ndarray:
@@ -108,7 +123,7 @@ def observation_features(obs, frames: list, arm: str, tare: np.ndarray) -> np.nd
         if f.kind == "world":
             local = p
         else:
-            fp = f.pose_from(obs.objects[f.parent])
+            fp = _frame_pose(f, obs)
             local = _rotation_matrix(fp[3:] / np.linalg.norm(fp[3:])).T @ (p - fp[:3])
         if f.cylindrical:
             local = np.array([np.hypot(local[0], local[1]),
@@ -239,7 +254,7 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
             ori = mps["orientation"][labels["orientation"]]
             q_ref = ori.step(q_ref, dt, _frame_pose(frames[ori.frame_name], obs))
         grip = mps["hand"][labels["hand"]].opening if "hand" in labels else None
-        target = tf.relative(fp, np.r_[x_ref, q_ref])
+        target = _in_frame(fp, np.r_[x_ref, q_ref])
         att = pos.attractor
         cmd = command_type(pose=target, frame=pos.frame_name, control=tuple(att.modes_),
                            force=np.asarray(att.force_target_, dtype=float), gripper=grip,

@@ -17,10 +17,31 @@ from typing import Any
 
 import numpy as np
 
-from lfdkit.data import transforms as tf
 from lfdkit.primitives.attractor import AttractorMP
 
-__all__ = ["HandMP", "OrientationMP", "PositionMP", "build_primitive"]
+__all__ = ["HandMP", "OrientationMP", "PositionMP", "build_primitive", "quat_mul", "quat_slerp"]
+
+
+def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product ``a b`` of quaternions ``(4,)`` (w, x, y, z), normalised."""
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = b
+    q = np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                  w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+    return q / np.linalg.norm(q)
+
+
+def quat_slerp(a: np.ndarray, b: np.ndarray, s: float) -> np.ndarray:
+    """The rotation a fraction ``s`` of the way from ``a`` to ``b`` along the geodesic
+    (quaternions ``(4,)``, w first; ``b`` taken on ``a``'s hemisphere)."""
+    if float(np.dot(a, b)) < 0.0:
+        b = -b
+    c = min(1.0, float(np.dot(a, b)))
+    theta = float(np.arccos(c))
+    if theta < 1e-9:
+        return a / np.linalg.norm(a)
+    q = (np.sin((1.0 - s) * theta) * a + np.sin(s * theta) * b) / np.sin(theta)
+    return q / np.linalg.norm(q)
 
 
 @dataclass
@@ -39,13 +60,13 @@ class OrientationMP:
     rate: float = 3.0
 
     def goal_world(self, frame_pose: np.ndarray) -> np.ndarray:
-        return tf.compose(frame_pose, np.r_[0.0, 0.0, 0.0, self.goal])[3:]
+        return quat_mul(np.asarray(frame_pose, dtype=float)[3:], self.goal)
 
     def step(self, q: np.ndarray, dt: float, frame_pose: np.ndarray) -> np.ndarray:
         g = self.goal_world(frame_pose)
         if float(np.dot(q, g)) < 0.0:
             g = -g
-        return tf.slerp([0.0, 1.0], np.stack([q, g]), [1.0 - np.exp(-self.rate * dt)])[0]
+        return quat_slerp(np.asarray(q, dtype=float), g, 1.0 - np.exp(-self.rate * dt))
 
     def to_dict(self) -> dict[str, Any]:
         return {"type": "orientation", "frame": self.frame_name, "goal": self.goal.tolist(),
