@@ -41,3 +41,18 @@ def test_errors_and_spread(demos):
     with pytest.raises(LfdkitError, match="2 demos"):
         assign_frames(demos[:2], _truth(demos[:1]))
     assert endpoint_spread([[0, 0, 0], [2, 0, 0]]) == pytest.approx(1.0)
+
+
+def test_a_carried_object_is_not_the_frame_of_the_motion_that_carries_it():
+    from lfdkit.data.synthetic import pick_and_place
+    from lfdkit.segment.base import Segmentation
+    from lfdkit.segment.frames import assign_frames
+
+    demos = [pick_and_place(s) for s in range(4)]
+    seg = Segmentation("truth", [f"d{s}" for s in range(4)], [d.truth for d in demos])
+    kept = assign_frames(demos, seg, exclude_attached=False).info["frame_spread"]["carry"]
+    assert kept["cube"] < 0.01                  # the cube rides in the hand: perfectly tight
+    out = assign_frames(demos, seg)
+    assert "cube" not in out.info["frame_spread"]["carry"]
+    assert out.info["frames"]["carry"] == "target"
+    assert out.info["frames"]["reach"] == "cube"  # heading for the cube is not carrying it

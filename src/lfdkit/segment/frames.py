@@ -15,7 +15,12 @@ spread of a cluster of end points ``p_1..p_n`` (``(n, 3)``, metres) is its RMS r
 ('cube', True)
 
 An object the hand carries stays at a fixed offset from it: a carried object's frame is as tight
-as the frame the motion heads for, and the tie goes to the frame listed first.
+as the frame the motion heads for, and a goal in it would never move the hand (the frame moves
+along). With ``exclude_attached`` (default), a frame is *attached* to a segment when the end
+effector moves (more than ``attached_motion`` metres or ten times that in radians, in the world)
+while its pose in that frame stays within ``attached_tol`` metres and ``10 attached_tol``
+radians; a frame attached to at least half of a label's segments is not a candidate for that
+label. The world and the frames declared without a parent never move and are never attached.
 """
 
 from __future__ import annotations
@@ -43,7 +48,9 @@ def endpoint_spread(points: np.ndarray) -> float:
 
 def assign_frames(demos: Sequence[Demonstration], segmentation: Segmentation, *,
                   arm: str | None = None, frames: Sequence[str] | None = None,
-                  threshold: float = 0.05, min_segments: int = 2) -> Segmentation:
+                  threshold: float = 0.05, min_segments: int = 2,
+                  exclude_attached: bool = True, attached_tol: float = 0.01,
+                  attached_motion: float = 0.02) -> Segmentation:
     """A copy of ``segmentation`` with every segment's ``frame`` (and ``confidence``) set.
 
     Parameters
@@ -54,6 +61,7 @@ def assign_frames(demos: Sequence[Demonstration], segmentation: Segmentation, *,
     frames : candidate frames (default: the frames every demo has).
     threshold : largest spread (metres) of a tight cluster; looser labels get ``"none"``.
     min_segments : labels with fewer segments get ``"none"`` (one end point is always tight).
+    exclude_attached, attached_tol, attached_motion : see the module docstring.
 
     Returns
     -------
@@ -77,6 +85,7 @@ def assign_frames(demos: Sequence[Demonstration], segmentation: Segmentation, *,
         frames = [f for f in demos[0].frame_names() if f in common]
     frames = list(frames)
     ends: dict[str | int, dict[str, list[np.ndarray]]] = {}
+    attached: dict[str | int, list[set[str]]] = {}
     for demo, segs in zip(demos, segmentation.segments, strict=True):
         if arm not in demo.arms:
             raise LfdkitError(f"demo {demo.name!r}: no arm {arm!r} (has {demo.arms})")
@@ -88,11 +97,16 @@ def assign_frames(demos: Sequence[Demonstration], segmentation: Segmentation, *,
             per = ends.setdefault(s.label, {f: [] for f in frames})
             for f in frames:
                 per[f].append(ts.position[arm][f][s.end - 1])
+            if exclude_attached:
+                attached.setdefault(s.label, []).append(
+                    _attached(demo, ts, arm, frames, s, attached_tol, attached_motion))
     chosen: dict[str | int, str] = {}
     conf: dict[str | int, float] = {}
     spreads: dict[str, dict[str, float]] = {}
     for label, per in ends.items():
-        sp = {f: endpoint_spread(np.array(v)) for f, v in per.items()}
+        att = attached.get(label, [])
+        banned = {f for f in frames if att and 2 * sum(f in a for a in att) >= len(att)}
+        sp = {f: endpoint_spread(np.array(v)) for f, v in per.items() if f not in banned}
         spreads[str(label)] = sp
         order = sorted(sp, key=sp.get)
         n = len(next(iter(per.values()))) if per else 0
@@ -109,3 +123,35 @@ def assign_frames(demos: Sequence[Demonstration], segmentation: Segmentation, *,
     info["frames"] = {str(k): v for k, v in chosen.items()}
     info["frame_spread"] = spreads
     return Segmentation(segmentation.method, list(segmentation.demos), new, info)
+
+
+def _attached(demo: Demonstration, ts, arm: str, frames: Sequence[str], s: Segment,
+              tol: float, motion: float) -> set[str]:
+    """The frames that move with the end effector during segment ``s`` (module docstring)."""
+    from lfdkit.data import transforms as tf
+
+    ee = demo.ee_pose(arm)[s.start:s.end]
+    if len(ee) < 2:
+        return set()
+
+    def extent(pos: np.ndarray, quat: np.ndarray) -> tuple[float, float]:
+        lin = float(np.max(np.linalg.norm(pos - pos[0], axis=1)))
+        rot = tf.as_rotation(quat)
+        ang = float(np.max((rot[0].inv() * rot).magnitude()))
+        return lin, ang
+
+    lin_w, ang_w = extent(ee[:, :3], ee[:, 3:])
+    if lin_w <= motion and ang_w <= 10 * motion:
+        return set()
+    out = set()
+    for f in frames:
+        fr = demo.frame(f)
+        if fr.kind == "world" or fr.parent is None:
+            continue
+        pos = ts.position[arm][f][s.start:s.end]
+        if f in ts.cylindrical:
+            continue
+        lin, ang = extent(pos, ts.orientation[arm][f][s.start:s.end])
+        if lin <= tol and ang <= 10 * tol:
+            out.add(f)
+    return out
