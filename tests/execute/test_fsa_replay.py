@@ -250,3 +250,28 @@ def test_two_arms_only_the_active_arm_is_commanded():
     assert np.linalg.norm(r.demo.channels["ee_pose/left"][-1, :3] - LEFT_GOAL[:3]) < 0.01
     assert [e.kind for e in r.demo.events] == ["arm_switch"] and r.demo.events[0].arm == "left"
     r.demo.validate()
+
+
+class LagWorld(BoxWorld):
+    """The hand covers a fifth of the way to the commanded position per step (a slow
+    controller)."""
+
+    def step(self, cmd):
+        target = np.asarray(cmd.pose, dtype=float)
+        pose = np.r_[self.ee[:3] + 0.2 * (target[:3] - self.ee[:3]), target[3:]]
+        return super().step(Command(pose=pose, gripper=cmd.gripper, arm=cmd.arm))
+
+
+def test_settles_at_the_plan_end_within_limits(fsa):
+    box = box_pose(0.45, 0.05, 0.3)
+    for settle in (0.0, 1.0):
+        world = LagWorld(box)
+        r = replay(fsa, world, settle_seconds=settle, settle_tolerance=0.002)
+        seg = r.demo.annotations["replay"][0]
+        err = np.linalg.norm(r.demo.channels["ee_pose/right"][seg.end - 1, :3]
+                             - r.goals[0][:3])
+        extra = seg.end - seg.start - 40  # the initial sample and 39 commanded
+        if settle:
+            assert err < 0.002 and 0 < extra <= 50
+        else:
+            assert err > 0.002 and extra == 0

@@ -70,7 +70,9 @@ class FSARollout(Rollout):
         (shifted) goal pose ``(7,)``, world frame.
     reason : None on success, else one of :data:`FSA_REASONS` or the world's failure hint.
     info : ``visits`` (name -> count), ``ended`` (END reached), ``executor_reason``, ``hint``.
-    demo : the trajectory, with ``annotations["replay"]``: one segment per visit.
+    demo : the trajectory, with ``annotations["replay"]``: one segment per visit, holding
+        the samples its commands produced (the first also the initial sample), so that a
+        segment's last sample is the state its visit reached.
     """
 
     names: list[str] = field(default_factory=list)
@@ -324,7 +326,9 @@ def _demo(observations, t0, starts, labels, arms_used, frames: dict[str, Frame],
     index = np.cumsum(keep) - 1  # observation -> sample
     n = int(keep.sum())
     segs, events = [], []
-    bounds = [int(index[s]) for s in starts] + [n]
+    # visit k holds the samples its commands produced (the first also the initial one), so
+    # that its segment ends on the state it reached
+    bounds = [0, *(int(index[s]) + 1 for s in starts[1:]), n]
     for k, label in enumerate(labels):
         a, b = bounds[k], bounds[k + 1]
         if b > a:
