@@ -1,8 +1,8 @@
 """Canonicalisation: turn a rendered car to the canonical view (Reed & de Freitas 2016, Sec. 4.3).
 
 The object is a procedurally generated car made of primitive MuJoCo geoms (a body box, a cabin
-box, four cylinder wheels, lights, sometimes a spoiler), its proportions and grey levels drawn
-from a seed (:func:`car_params`). A view is the car seen from azimuth ``15 * i`` degrees
+box behind the middle, four cylinder wheels, bright head and dark tail lights, sometimes a
+spoiler), its proportions and grey levels drawn from a seed (:func:`car_params`). A view is the car seen from azimuth ``15 * i`` degrees
 (``i`` in 0..23; 0 is the front) and elevation ``15 * j`` degrees (``j`` in 0..4, 0-60
 degrees), rendered offscreen (``MUJOCO_GL=egl``) at 64x64 and averaged down to a ``(32, 32)``
 uint8 grey image. The canonical view is azimuth 0, elevation 15 degrees.
@@ -56,10 +56,14 @@ def car_params(seed: int) -> dict:
     rng = np.random.default_rng([seed, 7])
     u = rng.uniform
     length = u(0.7, 1.05)
+    cabin = length * u(0.3, 0.55)
+    # The cabin sits behind the middle, as on most cars: front and back must look different
+    # (with a centred cabin the front and back views of a car differ only in its lights).
+    shift = -min(length * u(0.15, 0.45), length - cabin)
     p = {"length": length, "width": u(0.3, 0.46), "height": u(0.1, 0.2),
          "wheel": u(0.13, 0.22), "wheel_width": u(0.05, 0.09),
-         "cabin_length": length * u(0.3, 0.6), "cabin_height": u(0.08, 0.2),
-         "cabin_shift": length * u(-0.4, 0.1), "cabin_narrow": u(0.75, 0.95),
+         "cabin_length": cabin, "cabin_height": u(0.08, 0.2),
+         "cabin_shift": shift, "cabin_narrow": u(0.75, 0.95),
          "axle": length * u(0.55, 0.8), "body_grey": u(0.45, 0.95),
          "cabin_grey": u(0.1, 0.35), "spoiler": bool(rng.random() < 0.4),
          "lights": u(0.9, 1.0)}
@@ -86,10 +90,10 @@ def _geoms(p: dict) -> list[str]:
                        f'pos="{x:.4f} {y:.4f} {zw:.4f}" euler="90 0 0" rgba="0.05 0.05 0.05 1"/>')
     lg = p["lights"]
     for y in (W * 0.65, -W * 0.65):
-        out.append(f'<geom type="box" size="0.02 {W * 0.18:.4f} {H * 0.3:.4f}" '
-                   f'pos="{L:.4f} {y:.4f} {zb + H * 0.3:.4f}" rgba="{lg:.3f} {lg:.3f} 0.8 1"/>')
-        out.append(f'<geom type="box" size="0.02 {W * 0.15:.4f} {H * 0.25:.4f}" '
-                   f'pos="{-L:.4f} {y:.4f} {zb + H * 0.3:.4f}" rgba="0.6 0.1 0.1 1"/>')
+        out.append(f'<geom type="box" size="0.02 {W * 0.25:.4f} {H * 0.4:.4f}" '
+                   f'pos="{L:.4f} {y:.4f} {zb + H * 0.3:.4f}" rgba="{lg:.3f} {lg:.3f} 0.9 1"/>')
+        out.append(f'<geom type="box" size="0.02 {W * 0.2:.4f} {H * 0.3:.4f}" '
+                   f'pos="{-L:.4f} {y:.4f} {zb + H * 0.3:.4f}" rgba="0.5 0.05 0.05 1"/>')
     if p["spoiler"]:
         out.append(f'<geom type="box" size="0.06 {W * 0.9:.4f} 0.015" '
                    f'pos="{-L + 0.06:.4f} 0 {zb + H + 0.12:.4f}" rgba="0.2 0.2 0.2 1"/>')

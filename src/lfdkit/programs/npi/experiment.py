@@ -125,11 +125,11 @@ def accuracy(model_or_core, task: str, length: int | None, n: int, seed: int = 1
     t = TASKS[task]
     rng = np.random.default_rng([seed, 10**6 if length is None else length,
                                  list(TASKS).index(task)])
+    problems = [t.sample(rng, length) for _ in range(n)]
+    budgets = [4 * t.trace(p).n_steps + 100 for p in problems]  # (renders views if need be)
     ok = steps = 0
     start, cpu = time.perf_counter(), time.process_time()
-    for _ in range(n):
-        problem = t.sample(rng, length)
-        budget = 4 * t.trace(problem).n_steps + 100
+    for problem, budget in zip(problems, budgets, strict=True):
         env = t.make_env(problem)
         try:
             steps += run_program(core, env, t.top, max_depth=max_depth, max_steps=budget).steps
