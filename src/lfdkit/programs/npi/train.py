@@ -52,8 +52,16 @@ class CallSet:
     by_program: dict[int, np.ndarray] = field(default_factory=dict)
 
     @classmethod
-    def from_traces(cls, traces: list[Trace], programs: list[str]) -> CallSet:
+    def from_traces(cls, traces: list[Trace], programs: list[str],
+                    distinct: bool = True) -> CallSet:
+        """The calls of ``traces``; with ``distinct``, each different call once.
+
+        Many calls repeat exactly (a COMPSWAP of the same digits in the same pointer
+        context, an LGOTO of the same car from the same view): keeping one of each makes a
+        program's batches and checks cover its rare contexts as often as its common ones.
+        """
         index = {name: j for j, name in enumerate(programs)}
+        seen: set = set()
 
         def qualify(domain: str, name: str) -> int:
             return index[name if name == ACT else f"{domain}/{name}"]
@@ -62,6 +70,13 @@ class CallSet:
         obs, end, next_prog, next_args = [], [], [], []
         for tr in traces:
             for call in tr.calls:
+                if distinct:
+                    key = (tr.domain, call.program, call.args,
+                           b"".join(np.asarray(st.obs).tobytes() for st in call.steps),
+                           tuple((st.end, st.prog, st.args) for st in call.steps))
+                    if key in seen:
+                        continue
+                    seen.add(key)
                 domains.append(tr.domain)
                 prog.append(qualify(tr.domain, call.program))
                 args.append(call.args)
@@ -154,7 +169,7 @@ class TrainLog:
 
 
 def program_errors(model: NPI, data: CallSet, rng: np.random.Generator,
-                   per_program: int = 2048) -> dict[int, float]:
+                   per_program: int = 4096) -> dict[int, float]:
     """Teacher-forced step error rate of each program on up to ``per_program`` of its calls."""
     errs = {}
     with torch.no_grad():
