@@ -3,9 +3,10 @@
 The object is a procedurally generated car made of primitive MuJoCo geoms (a body box, a cabin
 box behind the middle, four cylinder wheels, bright head and dark tail lights, sometimes a
 spoiler), its proportions and grey levels drawn from a seed (:func:`car_params`). A view is
-the car seen from azimuth ``15 * i`` degrees (``i`` in 0..23; 0 is the front) and elevation ``15 * j`` degrees (``j`` in 0..4, 0-60
-degrees), rendered offscreen (``MUJOCO_GL=egl``) at 64x64 and averaged down to a ``(32, 32)``
-uint8 grey image. The canonical view is azimuth 0, elevation 15 degrees.
+the car seen from azimuth ``15 * i`` degrees (``i`` in 0..23; 0 is the front) and elevation
+``15 * j`` degrees (``j`` in 0..4, 0-60 degrees), rendered offscreen (``MUJOCO_GL=egl``) at
+64x64 and averaged down to a ``(32, 32)`` uint8 grey image. The canonical view is azimuth 0,
+elevation 15 degrees.
 
 Rendering is done once per shape set into an in-memory array (:class:`ShapeSet`), so training
 never renders: an orthographic camera sees a grid of copies of one car, each rotated by
