@@ -18,3 +18,11 @@ def test_short_training_runs():
     model = train_seq2seq("sort", [[2, 1], [1, 1], [3, 0]], iterations=3, batch_size=4)
     assert len(model.solve([5, 4, 3])) == 3
     assert 0.0 <= seq2seq_accuracy(model, 3, 2) <= 1.0
+
+
+def test_baseline_fits_its_training_problems_and_stops():
+    problems = [[2, 1, 0], [1, 1, 3], [3, 0, 2], [0, 2, 2]]
+    model = train_seq2seq("sort", problems, iterations=2000, batch_size=8, check_every=25,
+                          seed=1)
+    assert model.train_accuracy_ == 1.0 and model.iterations_ < 2000
+    assert all(model.solve(p) == sorted(p) for p in problems)

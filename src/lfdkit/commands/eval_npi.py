@@ -53,7 +53,11 @@ def evaluate_npi(models: Path = typer.Option(Path("build/npi"), "--models",
               "training": {k: {"seconds": m["train"]["seconds"],
                                "iterations": m["train"]["iterations"],
                                "base": m.get("base")}
-                           for k, (_, m) in found.items()}}
+                           for k, (_, m) in found.items()},
+              "seq2seq_training": {k: {"train_accuracy": round(100 * b.train_accuracy_, 1),
+                                       "iterations": b.iterations_,
+                                       "seconds": round(b.seconds_, 1)}
+                                   for k, b in baselines.items()}}
     out.mkdir(parents=True, exist_ok=True)
     (out / "npi_report.json").write_text(json.dumps(result, indent=2) + "\n")
     if result["curves"]:
@@ -74,6 +78,9 @@ def evaluate_npi(models: Path = typer.Option(Path("build/npi"), "--models",
                 typer.echo(f"  {key:<8} {pts}")
     for k, v in result["training"].items():
         typer.echo(f"trained {k} in {v['seconds']:.0f} s ({v['iterations']} iterations)")
+    for k, v in result["seq2seq_training"].items():
+        typer.echo(f"seq2seq {k}: {v['train_accuracy']:g}% of its training problems after "
+                   f"{v['iterations']} iterations ({v['seconds']:.0f} s)")
     typer.echo(f"wrote {out / 'npi_report.json'} and {out / 'npi_curves.png'}")
 
 

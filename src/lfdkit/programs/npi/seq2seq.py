@@ -1,8 +1,11 @@
 """The flat baseline: a sequence-to-sequence LSTM trained on the same problems, no traces.
 
-An encoder LSTM reads the problem as a token sequence and a decoder LSTM, started from the
-encoder's final state, writes the answer token by token (teacher forcing in training, greedy
-decoding at test time, answer length given). Tokens:
+An encoder LSTM reads the problem as a token sequence, reversed (Sutskever et al. 2014: the
+first answer tokens then sit next to the input they depend on), and a decoder LSTM, started
+from the encoder's final state, writes the answer token by token (teacher forcing in training,
+greedy decoding at test time, answer length given). Training stops once every one of a sample
+of its training problems is solved (or at the time limit), so a poor curve is not
+undertraining. Tokens:
 
 - addition: one token per column, least significant first, ``11 * d1 + d2`` (11 = blank);
   the answer has one digit per column plus one;
@@ -60,7 +63,7 @@ class Seq2Seq(nn.Module):
     @torch.no_grad()
     def solve(self, problem) -> list[int]:
         src, tgt = encode(self.task, problem)
-        _, state = self.enc(self.embed_in(torch.tensor([src])))
+        _, state = self.enc(self.embed_in(torch.tensor([src[::-1]])))
         tok = torch.tensor([[10]])
         out = []
         for _ in range(len(tgt)):
@@ -78,21 +81,31 @@ def _batch(task: str, problems: list):
     tgt = torch.full((len(pairs), t_len), -100, dtype=torch.long)
     tgt_in = torch.full((len(pairs), t_len), 10, dtype=torch.long)
     for i, (s, t) in enumerate(pairs):
-        src[i, : len(s)] = torch.tensor(s)
+        src[i, : len(s)] = torch.tensor(s[::-1])
         tgt[i, : len(t)] = torch.tensor(t)
         tgt_in[i, 1: len(t)] = torch.tensor(t[:-1])
     return src, torch.tensor([len(s) for s, _ in pairs]), tgt_in, tgt
 
 
-def train_seq2seq(task: str, problems: list, *, iterations: int = 3000, batch_size: int = 64,
-                  seed: int = 0, max_seconds: float | None = None) -> Seq2Seq:
-    """Train the baseline on ``problems`` (the NPI's training problems)."""
+def train_seq2seq(task: str, problems: list, *, iterations: int = 20000, batch_size: int = 64,
+                  seed: int = 0, max_seconds: float | None = None, lr: float = 2e-3,
+                  check_every: int = 250, check_n: int = 200) -> Seq2Seq:
+    """Train the baseline on ``problems`` (the NPI's training problems).
+
+    Every ``check_every`` iterations the per-sequence accuracy on ``check_n`` of the
+    training problems is measured (``model.train_accuracy_``); training stops when it is 1.
+    """
     torch.set_num_threads(1)
     model = Seq2Seq(task, seed=seed)
-    opt = torch.optim.Adam(model.parameters(), lr=1e-3)
+    opt = torch.optim.Adam(model.parameters(), lr=lr)
     rng = np.random.default_rng(seed)
+    check = [problems[i] for i in rng.choice(len(problems), min(check_n, len(problems)),
+                                             replace=False)]
+    model.train_accuracy_ = 0.0
+    model.iterations_ = 0
     start = time.perf_counter()
-    for _ in range(iterations):
+    for it in range(1, iterations + 1):
+        model.iterations_ = it
         pick = rng.choice(len(problems), size=batch_size)
         src, src_len, tgt_in, tgt = _batch(task, [problems[i] for i in pick])
         logits = model(src, src_len, tgt_in)
@@ -101,8 +114,14 @@ def train_seq2seq(task: str, problems: list, *, iterations: int = 3000, batch_si
         loss.backward()
         nn.utils.clip_grad_norm_(model.parameters(), 1.0)
         opt.step()
+        if it % check_every == 0:
+            model.train_accuracy_ = float(np.mean([model.solve(p) == encode(task, p)[1]
+                                                   for p in check]))
+            if model.train_accuracy_ == 1.0:
+                break
         if max_seconds is not None and time.perf_counter() - start > max_seconds:
             break
+    model.seconds_ = time.perf_counter() - start
     return model
 
 
