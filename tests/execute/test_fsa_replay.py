@@ -275,3 +275,28 @@ def test_settles_at_the_plan_end_within_limits(fsa):
             assert err < 0.002 and 0 < extra <= 50
         else:
             assert err > 0.002 and extra == 0
+
+
+def test_a_segment_that_pushed_at_rest_is_replayed_with_force_control():
+    """The second segment presses down 12 N at rest (the wrist reads the arm's push minus the
+    tare); replay commands force along world z there and positions elsewhere."""
+    box = box_pose(0.5, -0.1, 0.0)
+    demo, segs = teach(box)
+    n = len(demo)
+    n1 = segs[0].end
+    w = np.zeros((n, 6))
+    w[:, 2] = 4.9
+    w[n1 + (n - n1) // 3:, 2] -= 12.0
+    demo.channels["wrench/right"] = w
+    pose = demo.channels["ee_pose/right"]
+    pose[n1:] = pose[n1]                       # the hand rests while it pushes
+    seqs = exemplars_from_demos([demo], [segs])
+    assert np.allclose(seqs[0][0].force, 0.0)
+    assert seqs[0][1].force[:2].tolist() == [0.0, 0.0] and seqs[0][1].force[2] < -10.0
+    world = BoxWorld(box)
+    replay(FSA.build(seqs, arms=["right"], objects=["box"]), world, command_type=Command)
+    kinds = {(c.control, None if c.force is None else round(float(c.force[2]))) for c in
+             world.commands}
+    assert (("position",) * 3, None) in kinds
+    assert any(ctl == ("position", "position", "force") and f is not None and f < -10
+               for ctl, f in kinds)

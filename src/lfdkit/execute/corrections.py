@@ -54,8 +54,11 @@ def correct_once(skill: Skill, world: Any, take_over: Callable[[], tuple[Demonst
     """Replay ``skill`` in ``world``; on failure the teacher takes over (module docstring).
 
     ``take_over() -> (demo, succeeded)`` demonstrates the remainder from the world's current
-    state. A failed correction is dropped unless ``keep_failed``.
+    state. A failed correction is dropped unless ``keep_failed``. Without ``halt``, a world's
+    own ``should_halt(obs, node)`` (its operator's judgement) is used when it has one.
     """
+    if halt is None:
+        halt = getattr(world, "should_halt", None)
     r = replay(skill, world, command_type=command_type, max_seconds=max_seconds, halt=halt,
                record=True)
     if r.success:

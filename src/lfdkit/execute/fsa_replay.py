@@ -13,9 +13,11 @@ At each node:
    "none", "torso" and "world" leave the goal where it was demonstrated;
 3. plan the trajectory at ``plan_dt`` (0.1 s) and execute it: the pose between the knots is
    interpolated at the world's control period ``world.dt`` (linear in position, slerp in
-   orientation), with the exemplar's gripper opening profile (time-scaled to the plan's
-   duration; closing or opening by default, see ``gripper`` in :func:`replay`); only the
-   exemplar's arm is commanded, so the other holds; then the last pose is
+   orientation); the world axes on which the demonstrated hand pushed at rest (its
+   ``Exemplar.force``, Manschitz et al.'s criterion) are force-controlled at the demonstrated
+   force instead (a tabletop held down); with the exemplar's gripper opening profile
+   (time-scaled to the plan's duration; closing or opening by default, see ``gripper`` in
+   :func:`replay`); only the exemplar's arm is commanded, so the other holds; then the last pose is
    held until the hand is there (``settle_tolerance``, at most ``settle_seconds``);
 4. classify the transition on the observation reached (:meth:`FSA.next_node`).
 
@@ -277,6 +279,10 @@ def replay(skill_or_structure: Any, world: Any, *, command_type: type | None = N
         if gripper == "binary":
             plan.close_below = close_below * widest[ex.arm]
         out.goals.append(plan.goal.copy())
+        push: dict[str, Any] = {}
+        if np.any(ex.force != 0.0):     # hold the axes it pushed on by force (its tare'd mean)
+            push = {"control": tuple("force" if f != 0.0 else "position" for f in ex.force),
+                    "force": np.array(ex.force, dtype=float)}
         n_steps = max(1, int(round(plan.duration / dt)))
         poses, grips = plan.at(dt * np.arange(1, n_steps + 1))
         n_settle = int(round(settle_seconds / dt))
@@ -289,7 +295,7 @@ def replay(skill_or_structure: Any, world: Any, *, command_type: type | None = N
                 reason = "timeout"
                 break
             obs = world.step(command_type(pose=pose, frame="world", gripper=float(grip),
-                                          arm=ex.arm))
+                                          arm=ex.arm, **push))
             steps += 1
             if record:
                 observations.append(obs)

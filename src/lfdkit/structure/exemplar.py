@@ -29,7 +29,7 @@ opening each count about 1 cm. A missing gripper channel reads as 1 (open).
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -154,6 +154,8 @@ class Exemplar:
     frame_pose : ``(7,)`` world pose of ``frame`` at the segment's last sample (identity for the
         unshifted frames).
     first_obs, last_obs : ``(d,)`` observation features at its first and last sample.
+    force : ``(3,)`` world-frame force (N) the hand applied along each axis it pushed on at rest
+        (:func:`contact_force`), 0 on the other axes: replay holds those axes by force control.
     """
 
     demo: int
@@ -169,6 +171,7 @@ class Exemplar:
     frame_pose: np.ndarray
     first_obs: np.ndarray
     last_obs: np.ndarray
+    force: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     @property
     def length(self) -> int:
@@ -191,7 +194,8 @@ class Exemplar:
         return tf.relative(self.frame_pose, self.pose[-1])
 
     _ARRAYS = (("t", 1, None), ("pose", 2, 7), ("gripper", 2, 1), ("frame_pose", 1, 7),
-               ("first_obs", 1, None), ("last_obs", 1, None))
+               ("first_obs", 1, None), ("last_obs", 1, None), ("force", 1, 3))
+    _OPTIONAL = {"force": np.zeros(3)}
 
     def to_dict(self) -> dict[str, Any]:
         d: dict[str, Any] = {"demo": int(self.demo), "index": int(self.index),
@@ -218,7 +222,7 @@ class Exemplar:
                 raise StructureError(f"{where}.{name}", f"expected a string, got {v!r}")
             kw[name] = v
         for name, ndim, width in cls._ARRAYS:
-            v = d.get(name)
+            v = d.get(name, cls._OPTIONAL.get(name))
             try:
                 a = np.array(v, dtype=float)
             except (TypeError, ValueError):
@@ -243,6 +247,45 @@ class Exemplar:
             raise StructureError(f"{where}.end", f"spans {kw['end'] - kw['start']} samples "
                                  f"but t has {n}")
         return cls(**kw)
+
+
+FORCE_THRESHOLD = 2.5
+"""Newtons of contact force above which an axis is force-controlled (Manschitz et al. 2020)."""
+REST_SPEED = 0.02
+"""The hand's mean speed (m/s) below which it is at rest while it pushes."""
+
+
+def contact_force(t: np.ndarray, pose: np.ndarray, wrench: np.ndarray, *,
+                  threshold: float = FORCE_THRESHOLD, rest_speed: float = REST_SPEED
+                  ) -> np.ndarray:
+    """``(3,)`` the force a segment's hand applied to the world at rest, per world axis.
+
+    The wrist reads the wrench the arm exerts on the gripper (its weight in free air, ``+F``
+    along a direction it pushes into something), so the force applied is the reading minus its
+    value at the segment's start (``tare``). Over the segment's second half, an axis whose mean
+    applied force exceeds ``threshold`` N while the hand moves slower than ``rest_speed`` m/s on
+    average is pushed on: its mean is returned there, 0 elsewhere. The criterion is Manschitz et
+    al.'s (2020, Sec. 2.3) MP control selection; Niekum et al. (2013) replay positions only,
+    which cannot hold a tabletop down.
+
+    >>> t = np.arange(100) * 0.01
+    >>> pose = np.tile([0.5, 0, 0.1, 0, 1.0, 0, 0], (100, 1))
+    >>> w = np.zeros((100, 6)); w[:, 2] = 4.9; w[50:, 2] -= 15.0     # pressing down 15 N
+    >>> contact_force(t, pose, w).round(1).tolist()
+    [0.0, 0.0, -15.0]
+    """
+    t, pose, wrench = (np.asarray(a, dtype=float) for a in (t, pose, wrench))
+    n = len(t)
+    if n < 4:
+        return np.zeros(3)
+    h = n // 2
+    applied = wrench[h:, :3] - wrench[0, :3]
+    dur = float(t[-1] - t[h])
+    speed = float(np.linalg.norm(pose[-1, :3] - pose[h, :3]) / dur) if dur > 0 else 0.0
+    mean = applied.mean(axis=0)
+    if speed >= rest_speed:
+        return np.zeros(3)
+    return np.where(np.abs(mean) > threshold, mean, 0.0)
 
 
 def exemplars_from_demos(demos: Sequence[Demonstration],
@@ -294,6 +337,9 @@ def exemplars_from_demos(demos: Sequence[Demonstration],
                 t=demo.t[a:b] - demo.t[a],
                 pose=tf.quat_continuity(demo.channels[f"ee_pose/{arm}"][a:b]),
                 gripper=np.array(grip, dtype=float), frame_pose=np.asarray(fpose, dtype=float),
-                first_obs=feats[a].copy(), last_obs=feats[b - 1].copy()))
+                first_obs=feats[a].copy(), last_obs=feats[b - 1].copy(),
+                force=(contact_force(demo.t[a:b], demo.channels[f"ee_pose/{arm}"][a:b],
+                                     demo.channels[f"wrench/{arm}"][a:b])
+                       if f"wrench/{arm}" in demo.channels else np.zeros(3))))
         out.append(seq)
     return out
