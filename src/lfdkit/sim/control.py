@@ -31,7 +31,6 @@ from lfdkit.sim.robot import HOME, TORQUE_LIMITS, RobotNames
 
 __all__ = ["Gains", "LinearLaw", "OperationalSpaceController", "rotation_error"]
 
-_NEG_LIMITS = -TORQUE_LIMITS
 
 
 @dataclass(frozen=True)
@@ -62,6 +61,16 @@ def rotation_error(q_des: np.ndarray, q: np.ndarray) -> np.ndarray:
     return out
 
 
+def _index(idx: np.ndarray | slice) -> np.ndarray | slice:
+    """``idx`` as a slice when its addresses are contiguous (cheaper to index with)."""
+    if isinstance(idx, slice):
+        return idx
+    idx = np.asarray(idx)
+    if np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
+        return slice(int(idx[0]), int(idx[0]) + len(idx))
+    return idx
+
+
 class OperationalSpaceController:
     """Hybrid force/position operational-space controller for one arm of a compiled model.
 
@@ -84,9 +93,11 @@ class OperationalSpaceController:
         self.dofs = np.array([model.jnt_dofadr[j] for j in jids])
         self.qadr = np.array([model.jnt_qposadr[j] for j in jids])
         self.act = np.array([model.actuator(a).id for a in names.motors])
-        self._jacp = np.zeros((3, model.nv))
-        self._jacr = np.zeros((3, model.nv))
+        self._jac = np.zeros((6, model.nv))
         self._M = np.zeros((model.nv, model.nv))
+        # Contiguous addresses (the usual case) index as slices: views, no copies.
+        self._vs, self._qs = _index(self.dofs), _index(self.qadr)
+        self._eye6, self._eye7 = np.eye(6), np.eye(7)
         g = self.gains
         self._kp = np.array([g.kp_pos] * 3 + [g.kp_rot] * 3)
         self._kd = np.array([g.kd_pos] * 3 + [g.kd_rot] * 3)
@@ -94,11 +105,12 @@ class OperationalSpaceController:
 
     def jacobian(self, data: mujoco.MjData) -> np.ndarray:
         """``(6, 7)`` end-effector Jacobian (linear rows first), world axes."""
-        mujoco.mj_jacSite(self.model, data, self._jacp, self._jacr, self.site)
-        return np.vstack([self._jacp[:, self.dofs], self._jacr[:, self.dofs]])
+        mujoco.mj_jacSite(self.model, data, self._jac[:3], self._jac[3:], self.site)
+        return self._jac[:, self._vs].copy()
 
     def plan(self, data: mujoco.MjData, pos: np.ndarray, quat: np.ndarray, vel: np.ndarray,
-             rot: np.ndarray, selection: np.ndarray, force: np.ndarray) -> LinearLaw:
+             rot: np.ndarray, selection: np.ndarray, force: np.ndarray,
+             full_inertia: np.ndarray | None = None) -> LinearLaw:
         """The control law of the coming control period, linearised about the current state.
 
         ``J``, ``M``, ``Lambda`` and the null-space projector are evaluated once per control
@@ -113,11 +125,17 @@ class OperationalSpaceController:
         rot : ``(3, 3)`` rotation of the command frame (its axes are the columns).
         selection : ``(6,)`` diagonal of S in that frame (1 position, 0 force).
         force : ``(6,)`` wrench the end effector applies on force axes, world axes.
+        full_inertia : ``(nv, nv)`` ``mj_fullM`` of ``data`` if the caller has it (two arms share
+            one), else computed here.
         """
         g = self.gains
         J = self.jacobian(data)
-        mujoco.mj_fullM(self.model, data, self._M)
-        M = self._M[np.ix_(self.dofs, self.dofs)]
+        if full_inertia is None:
+            mujoco.mj_fullM(self.model, data, self._M)
+        else:                            # the caller's ``mj_fullM`` of this state (shared by arms)
+            self._M = full_inertia
+        vs = self._vs
+        M = self._M[vs, vs] if isinstance(vs, slice) else self._M[np.ix_(vs, vs)]
         Minv_Jt = np.linalg.solve(M, J.T)
         # Truncated pseudo-inverse (bounded near singular postures), from the eigen-
         # decomposition of the symmetric positive semi-definite J M^-1 J^T.
@@ -129,25 +147,28 @@ class OperationalSpaceController:
         cur = np.empty(4)
         mujoco.mju_mat2Quat(cur, data.site_xmat[self.site])
         e[3:] = rotation_error(quat, cur)
-        if np.all(selection == 1.0):
-            P = np.eye(6)
+        if np.all(selection == 1.0):             # pure position control: P = I, no force term
+            lamP = lam
+            F0 = lam @ (self._kp * e + self._kd * vel)
+            Dx = lam * self._kd
         else:
             r6 = np.zeros((6, 6))
             r6[:3, :3] = rot
             r6[3:, 3:] = rot
             P = r6 @ np.diag(selection) @ r6.T
-        Pf = np.eye(6) - P
-        lamP = lam @ P
-        F0 = lamP @ (self._kp * e + self._kd * vel) + Pf @ force
-        Nt = np.eye(7) - J.T @ (Minv_Jt @ lam).T
-        q0 = data.qpos[self.qadr].copy()
+            Pf = self._eye6 - P
+            lamP = lam @ P
+            F0 = lamP @ (self._kp * e + self._kd * vel) + Pf @ force
+            Dx = lamP * self._kd + Pf * self._kdf
+        Nt = self._eye7 - J.T @ (Minv_Jt @ lam).T
+        q0 = data.qpos[self._qs].copy()
         posture = self.posture.copy()
         posture[0] = np.arctan2(pos[1] - self.base[1], pos[0] - self.base[0])  # face the target
         NtM = Nt @ M
         tau0 = J.T @ F0 + NtM @ (g.kp_null * (posture - q0))
         K = -J.T @ (lamP * self._kp) @ J - g.kp_null * NtM
-        D = -J.T @ (lamP * self._kd + Pf * self._kdf) @ J - g.kd_null * NtM
-        return LinearLaw(tau0 - K @ q0, K, D, self.qadr, self.dofs)
+        D = -J.T @ Dx @ J - g.kd_null * NtM
+        return LinearLaw(tau0 - K @ q0, K, D, self._qs, self._vs)
 
 
 @dataclass(frozen=True)
@@ -158,17 +179,17 @@ class LinearLaw:
     c: np.ndarray
     K: np.ndarray
     D: np.ndarray
-    qadr: np.ndarray
-    dofs: np.ndarray
+    qadr: np.ndarray | slice
+    dofs: np.ndarray | slice
 
     def __post_init__(self) -> None:
-        # Contiguous addresses (the usual case) index as slices, which is cheaper.
-        for name, idx in (("_q", self.qadr), ("_v", self.dofs)):
-            contiguous = np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx)))
-            object.__setattr__(self, name, slice(int(idx[0]), int(idx[0]) + len(idx))
-                               if contiguous else idx)
+        object.__setattr__(self, "_q", _index(self.qadr))
+        object.__setattr__(self, "_v", _index(self.dofs))
+        hi = np.tile(TORQUE_LIMITS, len(self.c) // 7)
+        object.__setattr__(self, "_hi", hi)
+        object.__setattr__(self, "_lo", -hi)
 
     def torque(self, data: mujoco.MjData) -> np.ndarray:
         """Joint torques ``(7,)`` for the current physics step."""
         tau = self.c + self.K @ data.qpos[self._q] + self.D @ data.qvel[self._v]
-        return np.minimum(np.maximum(tau, _NEG_LIMITS), TORQUE_LIMITS)
+        return np.minimum(np.maximum(tau, self._lo), self._hi)

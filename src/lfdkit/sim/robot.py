@@ -147,7 +147,7 @@ _SCENE = """
   <worldbody>
     <light pos="0.5 -0.6 2" dir="-0.2 0.3 -1" directional="true" castshadow="true"/>
     <light pos="0 0 3" dir="0 0 -1" diffuse=".4 .4 .4"/>
-    <geom name="table" type="box" size="1 1 0.02" pos="0.3 0 -0.02" material="table"
+    <geom name="table" type="plane" size="1 1 0.02" pos="0.3 0 0" material="table"
           friction="0.6 0.005 0.0001"/>
     <camera name="front" pos="1.6 0 0.8" xyaxes="0 1 0 -0.4 0 0.9"/>
     <camera name="side" pos="0.5 -1.3 0.7" xyaxes="1 0 0 0 0.45 0.9"/>

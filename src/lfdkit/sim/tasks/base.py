@@ -182,6 +182,7 @@ class Task:
         self._extra = self.extra_frames()
         self.on_compiled()
         self._joint_q = np.concatenate([c.qadr for c in self._ctrl.values()])
+        self._full_m = np.zeros((m.nv, m.nv))
         for a, c in self._ctrl.items():
             d.qpos[c.qadr] = HOME
             d.qpos[self._finger_q[a]] = FINGER_RANGE
@@ -311,10 +312,14 @@ class Task:
     def _advance(self) -> None:
         m, d = self.model, self._d
         laws = []
+        full_m = None
+        if len(self._ctrl) > 1:                  # one mass matrix for every arm's plan
+            full_m = self._full_m
+            mujoco.mj_fullM(m, d, full_m)
         for a, c in self._ctrl.items():
             t = self._target[a]
             laws.append((c.act, c.plan(d, t["pos"], t["quat"], t["vel"], t["rot"], t["sel"],
-                                       t["force"])))
+                                       t["force"], full_m)))
         for _ in range(self.n_substeps):
             for act, law in laws:
                 d.ctrl[act] = law.torque(d)

@@ -8,7 +8,8 @@ the table with a screw (a 3 cm long cylinder) at one end. Grasps hold by frictio
 
 Mechanics (as ``light_bulb``'s thread). Each hole has a *carrier* body inside the plate: a slide
 and a hinge on the hole's axis, coupled by a joint equality ``slide = PITCH * turn``, so turning
-clockwise (seen from above, a negative turn) drives the carrier down. When the screw's tip sits in
+clockwise (seen from above, a negative turn) drives the carrier down (the coupling and the weld
+are switched on together; an idle carrier is weightless and still). When the screw's tip sits in
 a hole (within ``ENGAGE_XY`` of its axis, within ``ENGAGE_Z`` of its bottom, the leg within
 ``ENGAGE_TILT`` of the hole's axis), the thread engages: a weld between the leg and that carrier is
 switched on with the *current* relative pose (nothing jumps) and the screw stops colliding with the
@@ -185,14 +186,18 @@ class TableLeg(Task):
             if name:
                 g.name = name
 
-        for j in range(5):                  # rows of the plate, holes in rows 1 and 3
+        # A slab under the holes (the only geom that touches the table: few contacts), and the
+        # layer above it built around the four holes.
+        box(-X, X, -Y, Y, -Z, BOTTOM, wood)
+        for j in range(5):                  # rows of the upper layer, holes in rows 1 and 3
             if j in (0, 2, 4):
-                box(-X, X, ys[j], ys[j + 1], -Z, Z, wood)
+                box(-X, X, ys[j], ys[j + 1], BOTTOM, Z, wood)
                 continue
             for i in (0, 2, 4):
-                box(xs[i], xs[i + 1], ys[j], ys[j + 1], -Z, Z, wood)
-            for i in (1, 3):                # the bottom of a hole
-                box(xs[i], xs[i + 1], ys[j], ys[j + 1], -Z, BOTTOM, [0.25, 0.2, 0.15, 1])
+                box(xs[i], xs[i + 1], ys[j], ys[j + 1], BOTTOM, Z, wood)
+        for x, y in HOLES:                  # dark hole bottoms (visual only)
+            body.add_geom(type=G.mjGEOM_BOX, size=[h, h, 0.0005], pos=[x, y, BOTTOM],
+                          rgba=[0.25, 0.2, 0.15, 1], contype=0, conaffinity=0, mass=0.0)
         for k, (x, y) in enumerate(HOLES):
             carrier = body.add_body(name=f"carrier{k}", pos=[x, y, BOTTOM], gravcomp=1.0)
             carrier.add_joint(name=f"thread{k}_slide", type=mujoco.mjtJoint.mjJNT_SLIDE,
@@ -203,7 +208,7 @@ class TableLeg(Task):
                               frictionloss=0.5, armature=0.002, solref_limit=[0.004, 1.0])
             carrier.add_geom(type=G.mjGEOM_SPHERE, size=[0.004, 0, 0], mass=0.01,
                              contype=0, conaffinity=0, rgba=[0, 0, 0, 0])
-            spec.add_equality(type=mujoco.mjtEq.mjEQ_JOINT, name=f"pitch{k}",
+            spec.add_equality(type=mujoco.mjtEq.mjEQ_JOINT, name=f"pitch{k}", active=False,
                               name1=f"thread{k}_slide", name2=f"thread{k}_turn",
                               objtype=mujoco.mjtObj.mjOBJ_JOINT, solref=[0.004, 1.0],
                               solimp=[0.95, 0.99, 0.001, 0.5, 2.0],
@@ -272,8 +277,10 @@ class TableLeg(Task):
         self._slide = [m.jnt_qposadr[m.joint(f"thread{k}_slide").id] for k in range(len(HOLES))]
         self._turn = [m.jnt_qposadr[m.joint(f"thread{k}_turn").id] for k in range(len(HOLES))]
         self._welds = [m.equality(f"thread{k}").id for k in range(len(HOLES))]
+        self._pitches = [m.equality(f"pitch{k}").id for k in range(len(HOLES))]
         self._screw_g = m.geom("leg_screw").id
         self._count = 0
+        self._cos_tilt = float(np.cos(ENGAGE_TILT))
         self.engaged: int | None = None
         self._rel0 = np.zeros(7)
         self._rel_up = np.zeros(7)
@@ -296,11 +303,13 @@ class TableLeg(Task):
 
     def _check_engage(self) -> None:
         d = self.data
+        if d.xmat[self._leg_b, 8] < self._cos_tilt:      # the leg is far from upright
+            return
         Rl = d.xmat[self._leg_b].reshape(3, 3)
         Rt = d.xmat[self._top_b].reshape(3, 3)
         tip = d.xpos[self._leg_b] - TIP * Rl[:, 2]
         loc = Rt.T @ (tip - d.xpos[self._top_b])
-        if loc[2] > BOTTOM + ENGAGE_Z or float(Rl[:, 2] @ Rt[:, 2]) < np.cos(ENGAGE_TILT):
+        if loc[2] > BOTTOM + ENGAGE_Z or float(Rl[:, 2] @ Rt[:, 2]) < self._cos_tilt:
             return
         dist = np.hypot(HOLES[:, 0] - loc[0], HOLES[:, 1] - loc[1])
         k = int(np.argmin(dist))
@@ -318,6 +327,7 @@ class TableLeg(Task):
         m.eq_data[self._welds[k], 3:10] = self._rel0
         m.eq_data[self._welds[k], 10] = 1.0
         d.eq_active[self._welds[k]] = 1
+        d.eq_active[self._pitches[k]] = 1         # the carrier's turn now drives its slide
         m.geom_contype[self._screw_g] = 0
         m.geom_conaffinity[self._screw_g] = 0
         self.engaged = k
