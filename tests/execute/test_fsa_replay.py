@@ -80,7 +80,7 @@ def teach(box, n1=40, n2=30):
     ch = {"ee_pose/right": pose, "gripper/right": grip, "objects/box": np.tile(box, (n, 1))}
     demo = Demonstration.from_arrays(np.arange(n) * DT, ch)
     return demo, [Segment(0, n1, "right:0", "box", arm="right"),
-                  Segment(n1, n, "right:1", "none", arm="right")]
+                  Segment(n1, n, "right:1", "torso", arm="right")]
 
 
 @pytest.fixture(scope="module")
@@ -300,3 +300,28 @@ def test_a_segment_that_pushed_at_rest_is_replayed_with_force_control():
     assert (("position",) * 3, None) in kinds
     assert any(ctl == ("position", "position", "force") and f is not None and f < -10
                for ctl, f in kinds)
+
+
+def test_a_segment_tied_to_no_frame_repeats_its_displacement_from_where_the_arm_is():
+    from lfdkit.structure.fsa import shifted_goal
+
+    box = box_pose(0.5, -0.1, 0.0)
+    demo, segs = teach(box)
+    segs = [segs[0], Segment(segs[1].start, segs[1].end, "right:1", "none", arm="right")]
+    ex = exemplars_from_demos([demo], [segs])[0][1]
+    start = np.r_[0.2, 0.1, 0.2, tf.compose(np.r_[0, 0, 0, np.cos(0.3), 0, 0, np.sin(0.3)],
+                                            np.r_[0, 0, 0, ex.pose[0, 3:]])[3:]]
+    goal = shifted_goal(ex, None, start)
+    assert np.allclose(goal[:3] - start[:3], ex.pose[-1, :3] - ex.pose[0, :3])
+    # the world-frame turn it made, R_end R_0^-1, is made again from the new start
+    from scipy.spatial.transform import Rotation
+
+    def rot(q):
+        return Rotation.from_quat(q, scalar_first=True)
+
+    want = rot(ex.pose[-1, 3:]) * rot(ex.pose[0, 3:]).inv() * rot(start[3:])
+    assert (want.inv() * rot(goal[3:])).magnitude() < 1e-9
+    # torso keeps the demonstrated world goal
+    ex_t = exemplars_from_demos([demo], [[segs[0], Segment(segs[1].start, segs[1].end,
+                                                            "right:1", "torso", arm="right")]])
+    assert np.allclose(shifted_goal(ex_t[0][1], None, start), ex.pose[-1])

@@ -10,7 +10,8 @@ At each node:
    arm's current pose and give it the exemplar's duration; its goal keeps the exemplar's 6-DOF
    offset from its frame, now at the frame's *current* pose,
    ``g = F_now * F_end^-1 * x_end`` (:func:`~lfdkit.structure.fsa.shifted_goal`); frames
-   "none", "torso" and "world" leave the goal where it was demonstrated;
+   "torso" and "world" leave the goal where it was demonstrated; "none" repeats the
+   demonstrated displacement from the arm's current pose;
 3. plan the trajectory at ``plan_dt`` (0.1 s) and execute it: the pose between the knots is
    interpolated at the world's control period ``world.dt`` (linear in position, slerp in
    orientation); the world axes on which the demonstrated hand pushed at rest (its
@@ -133,7 +134,7 @@ def plan_exemplar(ex: Exemplar, start: np.ndarray, frame_now: np.ndarray | None,
     and at the end. An exemplar of fewer than 3 samples or no duration is a straight line to
     the goal over ``max(duration, plan_dt)``."""
     start = np.asarray(start, dtype=float)
-    goal = shifted_goal(ex, frame_now)
+    goal = shifted_goal(ex, frame_now, start)
     if float(np.dot(goal[3:], start[3:])) < 0.0:  # the short way round
         goal = np.r_[goal[:3], -goal[3:]]
     n, dur = len(ex.t), ex.duration

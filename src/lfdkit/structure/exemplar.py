@@ -39,7 +39,8 @@ from lfdkit.data.demonstration import Demonstration
 from lfdkit.data.segment import Segment
 from lfdkit.errors import LfdkitError
 
-__all__ = ["GRIPPER_SCALE", "ROTATION_SCALE", "UNSHIFTED_FRAMES", "Exemplar", "StructureError",
+__all__ = ["FORCE_THRESHOLD", "GRIPPER_SCALE", "ROTATION_SCALE", "UNSHIFTED_FRAMES", "Exemplar",
+           "StructureError", "contact_force",
            "demo_features", "exemplars_from_demos", "feature_names", "feature_width",
            "observation_features"]
 

@@ -534,9 +534,21 @@ def _exemplars(seqs: Any) -> list[list[Exemplar]]:
     return out
 
 
-def shifted_goal(ex: Exemplar, frame_now: np.ndarray | None) -> np.ndarray:
+def shifted_goal(ex: Exemplar, frame_now: np.ndarray | None,
+                 start: np.ndarray | None = None) -> np.ndarray:
     """The exemplar's final pose carried along with its frame: ``F_now * F_end^-1 * pose[-1]``
-    ``(7,)`` (Sec. IV-C); unshifted frames, or ``frame_now`` None, give ``pose[-1]``."""
+    ``(7,)`` (Sec. IV-C); "torso"/"world", or ``frame_now`` None, give ``pose[-1]``.
+
+    Frame "none" (no frame in which the segment's end points cluster) with the arm's current
+    pose ``start`` given: the demonstrated displacement from the segment's start is repeated
+    from ``start`` (position ``start + (x_end - x_0)``, rotation ``R_end R_0^-1 R_start``, world
+    axes), so that a motion tied to nothing -- a pause, a wrist turn -- is made relative to
+    where the arm is rather than towards where it once ended."""
+    if ex.frame == "none" and start is not None:
+        start = np.asarray(start, dtype=float)
+        d_rot = tf.as_rotation(ex.pose[-1]) * tf.as_rotation(ex.pose[0]).inv()
+        q = (d_rot * tf.as_rotation(start)).as_quat(scalar_first=True)
+        return np.r_[start[:3] + ex.pose[-1, :3] - ex.pose[0, :3], q]
     if not ex.shifted or frame_now is None:
         return np.array(ex.pose[-1], dtype=float)
     return tf.compose(np.asarray(frame_now, dtype=float), ex.goal_offset)
