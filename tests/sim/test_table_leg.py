@@ -21,17 +21,20 @@ def _check_cover(demo):
     assert all(s.control is not None and len(s.control) == 3 for s in segs)
 
 
-def _check_arms(demo):
-    """Every segment names an arm; the arm changes exactly where an arm_switch event says."""
+def _check_arms(demo, first="right"):
+    """Every segment names an arm: the one the last arm_switch event before it named; every
+    switch falls on a segment's start."""
     segs = sorted(demo.truth, key=lambda s: s.start)
-    assert all(s.arm in ("left", "right") for s in segs)
     switches = [e for e in demo.events if e.kind == "arm_switch"]
-    changes = [(s1.start, s1.arm) for s0, s1 in zip(segs[:-1], segs[1:], strict=True)
-               if s1.arm != s0.arm]
-    assert len(changes) == len(switches)
-    for (start, arm), ev in zip(changes, switches, strict=True):
-        assert ev.arm == arm
-        assert abs(ev.time - demo.t[start]) < 0.02
+    assert switches
+    starts = {round(float(demo.t[s.start]), 6) for s in segs}
+    assert all(round(e.time, 6) in starts for e in switches)
+    for s in segs:
+        arm = first
+        for e in switches:
+            if e.time <= demo.t[s.start] + 1e-9:
+                arm = e.arm
+        assert s.arm == arm, (s, arm)
 
 
 def _state(task):
@@ -210,6 +213,24 @@ def test_correction_after_a_missed_grasp_regrasps_and_succeeds():
     assert labels[0] == "release leg" and "grasp leg" in labels and "screw" in labels
 
 
+def test_correction_takes_over_mid_task_with_the_left_arm_holding_the_top():
+    from lfdkit.sim.tasks import _table_leg_script as script
+
+    task = make_task("table_leg")
+    rollout = Teacher(task, 7)
+    rollout.start()
+    script._pick(task, rollout)
+    script._insert(task, rollout)
+    script._grasp_top(task, rollout)
+    assert task.engaged == 0 and task.grasping("leg", "left") and not task.success()
+    demo, ok = correct(task, seed=3)
+    assert ok
+    _check_cover(demo)
+    _check_arms(demo)
+    labels = [s.label for s in demo.truth]
+    assert labels[:2] == ["release leg", "back off"] and "approach leg" not in labels
+
+
 def test_correction_needs_a_reactive_task():
     task = make_task("reach")
     task.reset(0)
@@ -245,6 +266,37 @@ def test_teacher_demonstrates_far_and_difficult_layouts(family):
         labels = [s.label for s in demo.truth]
         if family == "far":
             assert labels[:4] == ["approach leg end", "grasp leg end", "pull leg", "release leg"]
+
+
+def _nominal_grasp_in_leg_frame(task, t):
+    """What a replay of the straight demos' grasp does: its goal shifted into the leg's frame."""
+    ref = make_task("table_leg")
+    ref.reset(0)
+    leg = ref.frame_pose("leg")
+    u = _pose.quat_to_mat(leg[3:])[:, 2]
+    grasp = np.r_[leg[:3] + [0, 0, TL.GRASP_DZ], yaw_down(float(np.arctan2(u[1], u[0])))]
+    above = grasp + np.r_[0, 0, 0.1, 0, 0, 0, 0]
+    now = task.frame_pose("leg")
+    for goal, speed in ((above, 1.0), (grasp, 0.6)):
+        g = _pose.compose(now, _pose.relative(leg, goal))
+        t.move("approach leg", g[:3], g[3:], speed=speed)
+    t.grip("grasp leg", 0.0, force=20.0)
+    t.move("lift leg", t.pose[:3] + [0, 0, 0.05])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("family", ["far", "difficult"])
+def test_the_nominal_grasp_misses_and_the_correction_succeeds(family):
+    for seed in range(3):
+        task = make_task("table_leg", family=family)
+        rollout = Teacher(task, seed)
+        rollout.start()
+        z0 = task.frame_pose("leg")[2]
+        _nominal_grasp_in_leg_frame(task, rollout)
+        assert not task.grasping("leg", "right") and task.frame_pose("leg")[2] < z0 + 0.01
+        demo, ok = correct(task, seed=seed)
+        assert ok, (family, seed)
+        assert demo.meta["source"] == "correction" and demo.meta["seed"] == seed
 
 
 @pytest.mark.slow

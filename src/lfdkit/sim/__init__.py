@@ -17,8 +17,8 @@ if "mujoco" not in _sys.modules:          # offscreen rendering by default (see 
     _os.environ.setdefault("MUJOCO_GL", "egl")
 
 from lfdkit.sim.tasks import TASKS, Task, UnknownTaskError, make_task
-from lfdkit.sim.teacher import Style, Teacher, teach
+from lfdkit.sim.teacher import Style, Teacher, correct, teach
 from lfdkit.sim.types import Command, CommandError, Observation
 
 __all__ = ["TASKS", "Command", "CommandError", "Observation", "Style", "Task", "Teacher",
-           "UnknownTaskError", "make_task", "teach"]
+           "UnknownTaskError", "correct", "make_task", "teach"]

@@ -19,6 +19,13 @@ How it resembles a person (all drawn per demo from the seed):
 Ground truth: every ``move``/``grip``/``wait`` names the segment it belongs to (``label``, frame,
 control); consecutive calls with the same label extend one segment, and the segments cover the
 whole demonstration without gaps or overlaps (the pause after a motion belongs to it).
+
+Two arms: the verbs drive the *active* arm (``Teacher.arm``; every segment records it);
+``switch_arm(arm)`` makes another arm active and records an ``arm_switch`` event; the other arm
+holds its last target, force included. ``start()`` resets the task to the seed's layout;
+``resume()`` records from the task's current state instead, and :func:`correct` uses it to take
+over from a robot's rollout: the task's script must then be *reactive* (``Task.reactive``: it
+reads the scene and does what remains, as ``table_leg``'s does).
 """
 
 from __future__ import annotations
@@ -82,7 +89,7 @@ class Teacher:
     task : the task (reset by :meth:`start`).
     seed : layout seed and style seed.
     record_hz : sampling rate of the recording; the control rate must be a multiple of it.
-    arm : the arm that demonstrates.
+    arm : the arm active at the start ("right" when the task has one, else its first arm).
     """
 
     V_NOMINAL = 0.25
@@ -164,7 +171,8 @@ class Teacher:
         pose, self.opening, self.grip_force = self._arms[arm]
         self.pose = pose.copy()
         self._force = None
-        self.events.append(Event(len(self._rows) / self.record_hz, "arm_switch", arm=arm))
+        start = self._segments[-1].end if self._segments else 0    # the next segment's start
+        self.events.append(Event(start / self.record_hz, "arm_switch", arm=arm))
 
     def _close_segment(self) -> None:
         n = len(self._rows)

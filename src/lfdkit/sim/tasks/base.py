@@ -93,6 +93,9 @@ class Task:
     arms: ClassVar[tuple[str, ...]] = ("right",)
     arm_bases: ClassVar[dict[str, tuple[float, float, float]]] = {}
     """Arm name -> base position (m, world); an arm not named here stands at the origin."""
+    reactive: ClassVar[bool] = False
+    """Whether ``demonstrate`` reads the scene and does what remains from any state (so that
+    :func:`lfdkit.sim.teacher.correct` can take over mid-task), not only from a reset."""
 
     def __init__(self, control_hz: float = 100.0, timestep: float = 0.002,
                  wrench_cutoff: float = 15.0) -> None:

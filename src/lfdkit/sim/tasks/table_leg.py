@@ -134,7 +134,7 @@ class TableLeg(Task):
     objects = ("tabletop", "leg")
     arms = ("left", "right")
     arm_bases: ClassVar[dict[str, tuple[float, float, float]]] = BASES
-    reactive = True
+    reactive: ClassVar[bool] = True
 
     def __init__(self, family: str = "straight", control_hz: float = 100.0,
                  timestep: float = 0.002, wrench_cutoff: float = 15.0) -> None:
