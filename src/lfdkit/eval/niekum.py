@@ -15,12 +15,11 @@ a wrong successor), "infinite loop" (a node entered more often than any demo did
 "missed grasp" (the right gripper never held the leg), "timeout".
 
 Assists (``assists=True``, the paper's operator who nudged the object when the robot stalled near
-its goal): when the right hand starts closing within 5 cm of the leg but not around it, the leg
-is slid (by at most 5 cm, horizontally) under the fingers; when the held leg's screw tip is at the
-height of the target hole, within 5 cm of it, without the thread engaging, while the command
-has not changed for 0.3 s (a stall), the tabletop is slid
-(by at most 5 cm) to put the hole under the tip. Each such move is one assist, counted per
-trial.
+its goal): when the right hand starts closing within 5 cm of the leg's axis but not around it,
+the leg is slid (by at most 5 cm, horizontally) under the fingers; when the held leg's screw tip
+is at the height of the target hole, within 5 cm of it, without the thread engaging, while the
+command has not changed for 0.3 s (a stall), the tabletop is slid (by at most 5 cm) to put the
+hole under the tip. Each such move is one assist, counted per trial.
 """
 
 from __future__ import annotations
@@ -169,8 +168,9 @@ class AssistedWorld:
         along = float(np.clip(rel @ axis, -0.15, 0.15))
         closest = leg[:3] + along * axis
         delta = ee - closest
+        near = float(np.linalg.norm(delta)) <= ASSIST_LIMIT   # the hand is at the leg
         delta[2] = 0.0
-        if 0.01 < np.linalg.norm(delta) <= ASSIST_LIMIT and not t.grasping("leg", "right"):
+        if near and 0.01 < np.linalg.norm(delta) and not t.grasping("leg", "right"):
             self._move_body("leg", delta)
 
     def _assist_insert(self) -> None:

@@ -1,0 +1,99 @@
+"""The table-leg experiment's pieces: the teacher's halt, the operator's assists, and the CLI from
+teaching to a replayed FSA skill."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from lfdkit.eval.niekum import ASSIST_LIMIT, HALT_STEPS, AssistedWorld  # noqa: E402
+from lfdkit.sim import Command, make_task  # noqa: E402
+
+
+def hold(world, arm, pose, grip, steps):
+    obs = None
+    for _ in range(steps):
+        obs = world.step(Command(pose=pose, gripper=grip, arm=arm))
+    return obs
+
+
+def test_teacher_halts_a_hand_closed_on_nothing():
+    task = make_task("table_leg")
+    task.reset(0)
+    world = AssistedWorld(task)
+    ee = task.observe().ee_pose["right"]
+    obs = hold(world, "right", ee, 1.0, 20)
+    assert not world.should_halt(obs, "x")
+    halted = []
+    for k in range(HALT_STEPS + 5):
+        obs = world.step(Command(pose=ee, gripper=0.0, arm="right"))
+        if world.should_halt(obs, "x"):
+            halted.append(k)
+    assert halted and halted[0] == HALT_STEPS - 1
+    assert world.failure_hint() == "missed grasp"
+
+
+def test_an_assist_slides_the_leg_under_a_closing_hand_at_most_5_cm():
+    task = make_task("table_leg")
+    task.reset(0)
+    world = AssistedWorld(task, assists=True)
+    from lfdkit.sim import _pose
+
+    leg = task.frame_pose("leg")
+    axis = _pose.quat_to_mat(leg[3:])[:, 2]
+    side = np.cross([0.0, 0.0, 1.0], axis)
+    side /= np.linalg.norm(side)
+    ee = task.observe().ee_pose["right"].copy()
+    beside = np.r_[leg[:2] + 0.03 * side[:2], leg[2] + 0.02, ee[3:]]
+    hold(world, "right", beside, 1.0, 150)
+    before = task.frame_pose("leg")[:3].copy()
+    world.step(Command(pose=beside, gripper=0.0, arm="right"))
+    moved = task.frame_pose("leg")[:3] - before
+    assert world.assists == 1
+    assert 0.01 < np.linalg.norm(moved) <= ASSIST_LIMIT + 1e-9
+    hand = task.observe().ee_pose["right"][:3]
+    axis_pt = task.frame_pose("leg")[:3]
+    assert np.linalg.norm((hand - axis_pt)[:2]) < np.linalg.norm((hand - before)[:2])
+
+
+def test_no_assist_when_the_hand_is_far_from_the_leg():
+    task = make_task("table_leg")
+    task.reset(0)
+    world = AssistedWorld(task, assists=True)
+    ee = task.observe().ee_pose["right"]
+    hold(world, "right", ee, 1.0, 5)
+    hold(world, "right", ee, 0.0, 5)
+    assert world.assists == 0
+
+
+@pytest.mark.timeout(600)
+def test_cli_learn_replay_graph_fsa_from_teacher_demos(tmp_path, capsys):
+    from typer.testing import CliRunner
+
+    from lfdkit.cli import app
+
+    run = CliRunner().invoke
+    f = tmp_path / "legs.h5"
+    assert run(app, ["teach", "table_leg", "-n", "2", "--seed", "0", "-o", str(f)]).exit_code \
+        == 0
+    r = run(app, ["learn", str(f), "--method", "fsa", "--segmenter", "truth", "-o",
+                  str(tmp_path / "sk")])
+    assert r.exit_code == 0, r.output
+    assert "right:approach leg" in r.output and "nodes" in r.output
+    r = run(app, ["replay", str(tmp_path / "sk"), "--trials", "1", "--json"])
+    assert r.exit_code == 0, r.output
+    out = json.loads(r.output.strip().splitlines()[-1])
+    assert out["trials"] == 1 and out["family"] == "straight"
+    assert out["successes"] + sum(out["failures"].values()) == 1
+    r = run(app, ["graph", str(tmp_path / "sk"), "-o", str(tmp_path / "g.png")])
+    assert r.exit_code == 0 and (tmp_path / "g.png").stat().st_size > 10_000
+    r = run(app, ["learn", str(f), "--method", "asm", "--segmenter", "truth", "-o",
+                  str(tmp_path / "asm")])
+    assert r.exit_code == 0, r.output
+    r = run(app, ["graph", str(tmp_path / "asm"), "-o", str(tmp_path / "a.png")])
+    assert r.exit_code == 1 and "ASM keeps every primitive" in str(r.exception)
