@@ -28,15 +28,18 @@ def manschitz(trials: int = typer.Option(20, "--trials", help="New layouts per t
         typer.echo(json.dumps(rows))
         return
     table = Table("task", "demos", "MPs pos/ori/hand", "nodes", "label acc", "boundary F1",
-                  "frames right", "success", "95% CI")
+                  "node acc", "node F1", "frames right", "success", "95% CI")
     for r in rows:
         m = r["mps"]
         table.add_row(r["task"], str(r["demos"]),
                       f"{m.get('position')}/{m.get('orientation')}/{m.get('hand')}",
                       str(r["nodes"]), f"{r['label_accuracy']:.2f}", f"{r['boundary_f1']:.2f}",
+                      f"{r['node_label_accuracy']:.2f}", f"{r['node_boundary_f1']:.2f}",
                       f"{r['frame_accuracy']:.2f}", f"{r['successes']}/{r['trials']}",
                       f"{100 * r['ci95'][0]:.0f}-{100 * r['ci95'][1]:.0f}%")
     Console().print(table)
+    con.print("label acc / boundary F1: the position primitives against the teacher's segments; "
+              "node acc / node F1: the skill's nodes (position x hand) against them")
 
 
 def register(app: typer.Typer) -> None:

@@ -19,7 +19,7 @@ from lfdkit.eval.replay import evaluate_skill
 from lfdkit.segment import metrics
 from lfdkit.structure.learn import learn_sequence_graph
 
-__all__ = ["PAPER_DEMOS", "position_scores", "run_task", "teach_demos"]
+__all__ = ["PAPER_DEMOS", "node_scores", "position_scores", "run_task", "teach_demos"]
 
 PAPER_DEMOS = {"box_flip": 5, "box_stack": 3, "light_bulb": 9}
 
@@ -54,6 +54,25 @@ def position_scores(demos: list, segments: list) -> dict[str, float]:
             "frame_accuracy": round(metrics.frame_accuracy(true_f, pred_f), 4)}
 
 
+def node_scores(demos: list, visits: list) -> dict[str, float]:
+    """The skill's decomposition, its sequence-graph node per sample (``visits``: per demo,
+    ``(node, start, end)`` runs), against the ground truth: label accuracy after matching,
+    boundary F1 within 0.2 s. The teacher's segments are sub-tasks of the whole hand (a grasp
+    is the hand closing while the arm rests), which is what a node is; the position
+    primitives alone cannot show a grasp's or a release's boundaries."""
+    true_l = [metrics.labels_from_segments(d.truth, len(d)) for d in demos]
+    pred_l = []
+    for d, runs in zip(demos, visits, strict=True):
+        lab = np.full(len(d), -1, dtype=object)
+        for node, a, b in runs:
+            lab[int(a):int(b)] = int(node)
+        pred_l.append(lab)
+    dt = float(np.median(np.diff(demos[0].t)))
+    sc = metrics.summary(true_l, pred_l, tol=int(round(0.2 / dt)))
+    return {"label_accuracy": round(1.0 - sc["hamming"], 4),
+            "boundary_f1": round(sc["boundary_f1"], 4)}
+
+
 def run_task(task: str, *, n_demos: int | None = None, trials: int = 20, seed: int = 0,
              workers: int = 1, log: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Teach, learn and replay ``task``; the table row as a dict."""
@@ -75,10 +94,12 @@ def run_task(task: str, *, n_demos: int | None = None, trials: int = 20, seed: i
     seg = skill.meta["segmentation"]["position"]
     # the position segmentation the skill was learned from, against the ground truth
     scores = position_scores(demos, position_segments)
+    nodes = node_scores(demos, skill.structure["visits"])
     learned = time.perf_counter() - t0
     replay = evaluate_skill(skill, trials, seed=10_000 + seed, workers=workers)
     return {"task": task, "demos": n_demos, "mps": info, "nodes": len(skill.structure["nodes"]),
-            **scores,
+            **scores, "node_label_accuracy": nodes["label_accuracy"],
+            "node_boundary_f1": nodes["boundary_f1"],
             "frames": sorted({mp["frame"] for mp in seg["mps"]}),
             "trials": replay["trials"], "successes": replay["successes"],
             "success_rate": replay["success_rate"], "ci95": replay["ci95"],

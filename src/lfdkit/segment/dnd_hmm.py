@@ -28,7 +28,12 @@ MP extraction (Sec. 2.3): a state's frame is its largest mixture weight (the wei
 confidence), its target the mean of that DND (``end_mean``, ``end_quat``: where its segments
 ended in that frame, kept beside it), and each axis is force-controlled when the target
 force exceeds ``force_threshold`` (2.5 N) while the assigned segments' mean speed along that
-axis is below ``velocity_threshold`` (1e-3 m/s); otherwise position-controlled.
+axis of the state's frame, over each segment's final rest (after its last motion, where a force
+axis presses while it holds still), is below ``velocity_threshold``; otherwise
+position-controlled; the force target is the mean force over those rests. (Over the whole
+segment a push that first slides the object could never be force-controlled. The paper's
+1e-3 m/s lies below the velocity estimate's noise at rest on the simulated teacher's demos,
+3-9 mm/s: the default is 1e-2 m/s, half the ZVC's rest threshold.)
 
 The orientation entity uses the same machinery with the rotation relative to each frame,
 expressed as a rotation vector about a reference rotation per frame (the chordal mean of the
@@ -113,8 +118,9 @@ class _Obs:
     end: int
     x: list[np.ndarray]
     v: list[np.ndarray]
-    speed: np.ndarray  # (m, d) absolute velocity per axis in the first frame's units
+    speed: np.ndarray  # (F, 3) mean absolute velocity per axis of each frame at the final rest
     attached: np.ndarray | None = None  # (F,) frames that moved with the hand in this segment
+    rest_force: np.ndarray | None = None  # (F, 3) mean force (N) in each frame at the final rest
 
 
 def _best_of_restarts(job: tuple) -> dict:
@@ -152,8 +158,8 @@ class DNDHMM(Segmenter):
                  n_states: int | str = "auto", k_range: tuple[int, int] = (1, 15),
                  frames: Sequence[str] | None = None, points_per_segment: int = 25,
                  n_restarts: int = 4, max_iter: int = 60, tol: float = 1e-4,
-                 force_scale: float = 1 / 40, force_threshold: float = 2.5,
-                 velocity_threshold: float = 1e-3, zvc_params: dict | None = None,
+                 force_scale: float = 1 / 40, force_threshold: float = 1.5,
+                 velocity_threshold: float = 1e-2, zvc_params: dict | None = None,
                  frame_mode: str = "hard", n_jobs: int = 1,
                  random_state: int | None = 0) -> None:
         self.entity = entity
@@ -221,7 +227,7 @@ class DNDHMM(Segmenter):
             bounds = zvc.boundaries(demo, self.arm_).get(self.entity, [])
             edges = [0, *bounds, len(demo)]
             seq = []
-            speed = np.linalg.norm(vs[0], axis=1)
+            speed = np.linalg.norm(vs[0][:, :3], axis=1)
             for a, b in zip(edges[:-1], edges[1:], strict=True):
                 # a rest *before* the motion is not at this primitive's attractor: skip it
                 moving = np.flatnonzero(speed[a:b] > zvc.thresholds_[self.entity])
@@ -240,8 +246,15 @@ class DNDHMM(Segmenter):
                     attached = np.array([j != world and wl > min_path
                                          and float(steps(xs[j][a:b])[on].sum()) < 0.2 * wl
                                          for j in range(len(xs))])
+                # the final rest (after the last motion; at least the last tenth): where a
+                # force-controlled axis holds still while it presses
+                rest = a + int(moving[-1]) + 1 if moving.size else a
+                rest = min(rest, b - max(1, (b - a) // 10))
+                rest_force = (np.stack([x[rest:b, 3:6].mean(axis=0) / self.force_scale
+                                        for x in xs]) if self.entity == "position" else None)
                 seq.append(_Obs(di, a, b, [x[idx] for x in xs], [v[idx] for v in vs],
-                                np.abs(vs[0][a:b]).mean(axis=0), attached))
+                                np.stack([np.abs(v[rest:b, :3]).mean(axis=0) for v in vs]),
+                                attached, rest_force))
             seqs.append(seq)
         return seqs
 
@@ -433,14 +446,19 @@ class DNDHMM(Segmenter):
             control: tuple[str, ...] | None = None
             if self.entity == "position":
                 mean[3:] /= self.force_scale
-                speed = (np.mean([o.speed[:3] for o in assigned], axis=0) if assigned
+                speed = (np.mean([o.speed[j] for o in assigned], axis=0) if assigned
                          else np.zeros(3))
-                control = tuple("force" if abs(mean[3 + a]) > self.force_threshold
+                force = (np.mean([o.rest_force[j] for o in assigned], axis=0) if assigned
+                         else mean[3:6])
+                control = tuple("force" if abs(force[a]) > self.force_threshold
                                 and speed[a] < self.velocity_threshold else "position"
                                 for a in range(3))
             mp = {"label": f"{self.entity[:3]}{s}", "frame": self.frames_[j],
                   "confidence": float(pi[s, j]), "target": mean.tolist(),
                   "control": control, "n_segments": len(assigned)}
+            if self.entity == "position":
+                mp["force_target"] = [float(force[a]) if control[a] == "force" else 0.0
+                                      for a in range(3)]
             # where the assigned segments ended, in the state's frame: the replay goal
             ends = (np.mean([o.x[j][-1] for o in assigned], axis=0) if assigned
                     else self.dnds_[s][j].mean_.copy())

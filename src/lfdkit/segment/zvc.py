@@ -15,7 +15,10 @@ to rest (the speed of its motion, not of its force, below ``speed_threshold``) a
 motion; the boundary is put where the new motion starts, so that a segment is one motion and the
 rest after it. A *contact change* is where the smoothed force magnitude crosses
 ``contact_threshold``. Each is a boundary; segments shorter than ``min_seconds`` are merged into
-their neighbour.
+their neighbour, and a segment along which the entity travels less than ``min_path`` (a contact
+change while the arm rests: the fingers closing on an object, a release) and whose force
+changes by less than ``contact_threshold`` joins the segment before it: it is that motion's
+rest, not a motion of its own (a press, the force changing while the arm holds still, is).
 """
 
 from __future__ import annotations
@@ -143,6 +146,23 @@ def _merge_short(bounds: list[int], n: int, min_len: int) -> list[int]:
     return b
 
 
+def _merge_still(bounds: list[int], step: np.ndarray, min_path: float,
+                 force: np.ndarray | None = None, min_force: float = np.inf) -> list[int]:
+    """``bounds`` without the start of each segment (but the first) along which the entity
+    travels less than ``min_path`` (``step (T,)``: distance per sample) and, given ``force
+    (T, 3)``, its force changes by less than ``min_force`` (a press that holds still is a
+    primitive of its own): that segment joins the one before it."""
+    edges = [0, *bounds, len(step)]
+    keep = []
+    for b, e in zip(edges[1:-1], edges[2:], strict=True):
+        moved = float(step[b:e].sum()) >= min_path
+        pressed = force is not None and float(
+            np.linalg.norm(force[e - 1] - force[b])) >= min_force
+        if moved or pressed:
+            keep.append(int(b))
+    return keep
+
+
 @register_segmenter("zvc")
 class ZVC(Segmenter):
     """Zero-velocity crossings and contact changes (see the module docstring).
@@ -154,13 +174,18 @@ class ZVC(Segmenter):
     contact_threshold : force magnitude (N) whose crossing is a contact change.
     hann_seconds, force_scale, torque_scale : preprocessing (module docstring).
     min_seconds : shortest segment kept.
+    min_path : per entity, the least distance (m, rad) the entity travels in a segment of its
+        own (default 2 cm, 0.05 rad; the hand: no limit); a segment that travels less (a
+        contact change while the arm rests: grasp, release, pressing harder) is the rest after
+        the motion before it and joins that segment, unless its force changes by more than
+        ``contact_threshold`` (a press).
     """
 
     def __init__(self, *, entities: Sequence[str] = ("position", "orientation", "hand"),
                  speed_threshold: dict[str, float] | None = None,
                  contact_threshold: float = 2.0, hann_seconds: float = 0.5,
                  force_scale: float = 1 / 40, torque_scale: float = 1 / 4,
-                 min_seconds: float = 0.3) -> None:
+                 min_seconds: float = 0.3, min_path: dict[str, float] | None = None) -> None:
         self.entities = entities
         self.speed_threshold = speed_threshold
         self.contact_threshold = contact_threshold
@@ -168,10 +193,13 @@ class ZVC(Segmenter):
         self.force_scale = force_scale
         self.torque_scale = torque_scale
         self.min_seconds = min_seconds
+        self.min_path = min_path
 
     def fit(self, demos) -> ZVC:
         self.thresholds_ = {"position": 0.02, "orientation": 0.1, "hand": 0.2,
                             **(self.speed_threshold or {})}
+        self.min_path_ = {"position": 0.02, "orientation": 0.05,
+                          **(self.min_path if self.min_path is not None else {})}
         return self
 
     def boundaries(self, demo: Demonstration, arm: str) -> dict[str, list[int]]:
@@ -197,7 +225,13 @@ class ZVC(Segmenter):
             bounds = _crossings(speed, self.thresholds_[entity], min_len)
             if entity == "position":
                 bounds += contact_changes
-            out[entity] = _merge_short(bounds, n, min_len)
+            bounds = _merge_short(bounds, n, min_len)
+            min_path = self.min_path_.get(entity, 0.0)
+            if min_path > 0:
+                force = wrench[:, :3] if entity == "position" else None
+                bounds = _merge_still(bounds, speed * dt, min_path, force,
+                                      self.contact_threshold)
+            out[entity] = bounds
         return out
 
     def segment(self, demo: Demonstration) -> list[Segment]:

@@ -122,7 +122,8 @@ def learn_sequence_graph(demos: Sequence[Demonstration], *, task: str | None = N
                     r, th, h = goal
                     goal = np.array([r * np.cos(th), r * np.sin(th), h])
                 modes = tuple(mp["control"])
-                force = np.where(np.array(modes) == "force", target[3:6], 0.0)
+                force = np.where(np.array(modes) == "force",
+                                 np.asarray(mp.get("force_target", target[3:6]), float), 0.0)
                 att = {"type": "AttractorMP", "version": SCHEMA_VERSION,
                        "params": {"alpha": attractor_alpha, "beta": None, "frame": None,
                                   "modes": list(modes)},
