@@ -33,7 +33,7 @@ def main(argv: list[str] | None = None) -> int:
     from lfdkit.programs.npi.report import ensure_models
 
     torch.set_num_threads(1)
-    models = ensure_models(args.models, recipes=("addition", "sort", "max"),
+    models = ensure_models(args.models, recipes=("addition", "sort", "canon", "max"),
                            train=not args.no_train)
     rows = []
 
@@ -42,7 +42,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{metric:<44} {value:>12}   target {target:<10} {'ok' if ok else 'MISSED'}")
 
     steps = seconds = cpu = 0.0
-    for recipe, name in (("addition", "addition"), ("sort", "sort"), ("max", "max")):
+    for recipe, name in (("addition", "addition"), ("sort", "sort"), ("canon", "canon"),
+                         ("max", "max")):
         if recipe not in models:
             print(f"{recipe}: no model (train it with `lfdkit npi train {recipe}`)")
             continue
@@ -57,16 +58,21 @@ def main(argv: list[str] | None = None) -> int:
         elif name == "sort":
             checks = [("2-20", range(2, 21), max(1, args.n // 2), 1.0),
                       ("60", [60], args.n, 0.9)]
+        elif name == "canon":  # random poses of seen and of unseen cars
+            checks = [("any (seen cars)", [None], 20 * args.n, 0.89, "canon"),
+                      ("any (unseen cars)", [None], 20 * args.n, 0.88, "canon-unseen")]
         else:
             checks = [("2-20", range(2, 21), max(1, args.n // 2), 1.0)]
-        for label, lengths, n, target in checks:
-            results = [accuracy(core, name, k, n) for k in lengths]
+        for label, lengths, n, target, *task in checks:
+            task = task[0] if task else name
+            results = [accuracy(core, task, k, n) for k in lengths]
             acc = sum(r["accuracy"] * r["n"] for r in results) / sum(r["n"] for r in results)
             steps += sum(r["steps"] for r in results)
             seconds += sum(r["seconds"] for r in results)
             cpu += sum(r["cpu_seconds"] for r in results)
             total = sum(r["n"] for r in results)
-            line(f"{name}: accuracy at length {label} ({total} problems)", f"{100 * acc:.1f}%",
+            what = "pose" if name == "canon" else "length"
+            line(f"{name}: accuracy at {what} {label} ({total})", f"{100 * acc:.1f}%",
                  f">= {100 * target:.0f}%", acc >= target)
         base_dir = args.models / str(meta.get("base"))
         if name == "max" and (base_dir / "npi.json").is_file():
@@ -84,7 +90,6 @@ def main(argv: list[str] | None = None) -> int:
              rate >= 1000)
         print(f"{'inference speed per CPU second':<44} {steps / max(cpu, 1e-9):>8,.0f} steps/s"
               f"   (this process's CPU time; the cores are shared)")
-    print("canonicalisation: not implemented (no target measured)")
     return 0 if all(rows) else 1
 
 
