@@ -19,7 +19,8 @@ At each node:
    force instead (a tabletop held down); with the exemplar's gripper opening profile
    (time-scaled to the plan's duration; closing or opening by default, see ``gripper`` in
    :func:`replay`); only the exemplar's arm is commanded, so the other holds; then the last pose is
-   held until the hand is there (``settle_tolerance``, at most ``settle_seconds``);
+   held until the hand is there (``settle_tolerance``, ``settle_angle``, at most
+   ``settle_seconds``);
 4. classify the transition on the observation reached (:meth:`FSA.next_node`).
 
 It stops at END (success = ``world.success()``), when ``max_seconds`` have passed
@@ -188,6 +189,7 @@ def replay(skill_or_structure: Any, world: Any, *, command_type: type | None = N
            halt: Callable[[Any, str], bool] | None = None, random_state: Any = None,
            record: bool = True, dmp: Mapping[str, Any] | None = None,
            settle_seconds: float = 1.0, settle_tolerance: float = 0.005,
+           settle_angle: float = 0.05,
            gripper: str = "binary", close_below: float = 0.9) -> FSARollout:
     """Run an FSA or ASM skill in ``world`` (already reset) until END or a limit (module
     docstring) and return the :class:`FSARollout`.
@@ -209,9 +211,10 @@ def replay(skill_or_structure: Any, world: Any, *, command_type: type | None = N
         accepted so that callers pass one seed everywhere.
     record : keep the trajectory as ``rollout.demo``.
     dmp : CartesianDMP parameters over :data:`DMP_DEFAULTS`.
-    settle_seconds, settle_tolerance : after its plan, a primitive keeps commanding the plan's
-        last pose until the hand is within ``settle_tolerance`` m of it, for at most
-        ``settle_seconds`` (a tracking controller lags; a kinematic world needs no step).
+    settle_seconds, settle_tolerance, settle_angle : after its plan, a primitive keeps commanding
+        the plan's last pose until the hand is within ``settle_tolerance`` m and
+        ``settle_angle`` rad of it, for at most ``settle_seconds`` (a tracking controller lags,
+        a wrist turning a screw against its friction most; a kinematic world needs no step).
     gripper, close_below : "binary" (default): command closing (0) while the exemplar's
         recorded opening is below ``close_below`` times the widest opening recorded for its arm,
         else opening (1); "profile": command the recorded opening itself. The recording is the
@@ -288,8 +291,8 @@ def replay(skill_or_structure: Any, world: Any, *, command_type: type | None = N
         poses, grips = plan.at(dt * np.arange(1, n_steps + 1))
         n_settle = int(round(settle_seconds / dt))
         for k in range(n_steps + n_settle):
-            if k >= n_steps and float(np.linalg.norm(
-                    np.asarray(obs.ee_pose[ex.arm])[:3] - poses[-1, :3])) < settle_tolerance:
+            if k >= n_steps and _reached(np.asarray(obs.ee_pose[ex.arm], dtype=float),
+                                         poses[-1], settle_tolerance, settle_angle):
                 break  # the plan's end is reached
             pose, grip = poses[min(k, n_steps - 1)], grips[min(k, n_steps - 1)]
             if float(obs.t) - t0 >= max_seconds:
@@ -323,6 +326,14 @@ def replay(skill_or_structure: Any, world: Any, *, command_type: type | None = N
         out.demo = _demo(observations, t0, starts, out.labels, arms_used, frames, skill,
                          success, reason)
     return out
+
+
+def _reached(pose: np.ndarray, target: np.ndarray, tol: float, angle: float) -> bool:
+    """Whether ``pose (7,)`` is within ``tol`` m and ``angle`` rad of ``target (7,)``."""
+    if float(np.linalg.norm(pose[:3] - target[:3])) >= tol:
+        return False
+    dot = abs(float(np.dot(pose[3:], target[3:])))
+    return 2.0 * float(np.arccos(min(1.0, dot))) < angle
 
 
 def _demo(observations, t0, starts, labels, arms_used, frames: dict[str, Frame],
