@@ -86,8 +86,10 @@ BOTTOM = TOP_HALF[2] - POCKET
 """Height of a hole's bottom in the plate's frame, m."""
 PITCH = 0.0036
 """Travel per radian of screwing, m/rad."""
-TIGHT_TURN = 3.6
-"""Turn until tight, rad (two wrist cycles of 2.4 rad, of which about 1.9 reach the leg)."""
+TIGHT_TURN = 3.2
+"""Turn until tight, rad: two wrist cycles of 2.4 rad, of which about 1.7-2.0 reach the leg (the
+teacher turns 3.7 rad in two; a replay of its measured wrist poses lags them under the thread's
+friction and turns about 3.3)."""
 TIGHT_DEPTH = PITCH * TIGHT_TURN
 ENGAGE_XY = 0.007
 ENGAGE_Z = 0.004
