@@ -131,3 +131,16 @@ def test_quaternion_helpers_match_transforms():
         assert abs(abs(float(got @ want)) - 1.0) < 1e-12
         want = tf.compose(np.r_[0, 0, 0, a], np.r_[0, 0, 0, b])[3:]
         assert abs(abs(float(quat_mul(a, b) @ want)) - 1.0) < 1e-12
+
+
+def test_a_node_is_left_only_at_its_goal(skill):
+    """The first node's primitive runs its course before the second starts: at the switch the
+    hand is within the arrival tolerance (5 mm) of goal a."""
+    for seed in (100, 101, 102):
+        w = PointWorld()
+        w.reset(seed)
+        r = execute(skill, w)
+        (_, t_switch) = r.nodes[1]
+        i = int(np.searchsorted(r.demo.t, t_switch))
+        hand = r.demo.channels["ee_pose/right"][i, :3]
+        assert np.linalg.norm(hand - w.goal("a")) < 0.006 + 1e-9, (seed, hand, w.goal("a"))

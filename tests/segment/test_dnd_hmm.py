@@ -1,6 +1,7 @@
 import itertools
 
 import numpy as np
+import pytest
 from scipy.special import logsumexp
 
 from lfdkit.data import Demonstration, Segment
@@ -62,9 +63,11 @@ def test_forward_backward_matches_brute_force():
     assert tuple(viterbi(np.log(start), np.log(trans), emit)) == paths[int(np.argmax(scores))]
 
 
-def test_recovers_three_primitives_in_their_frames():
+@pytest.mark.parametrize("frame_mode", ["hard", "mixture"])
+def test_recovers_three_primitives_in_their_frames(frame_mode):
     demos = [three_object_demo(s) for s in range(5)]
-    hmm = get_segmenter("dnd", k_range=(1, 4), n_restarts=3, random_state=0)
+    hmm = get_segmenter("dnd", k_range=(1, 4), n_restarts=3, frame_mode=frame_mode,
+                        random_state=0)
     seg = hmm.fit_segment(demos)
     bic = hmm.bic_
     assert hmm.n_states_ == 3, bic

@@ -63,3 +63,25 @@ def test_hann_smooth_and_angular_velocity():
     ang = 0.5 * t  # 0.5 rad/s about z
     q = np.c_[np.cos(ang / 2), np.zeros((100, 2)), np.sin(ang / 2)]
     assert np.allclose(angular_velocity(t, q), [0, 0, 0.5])
+
+
+def test_a_still_segment_joins_the_motion_before_it():
+    """A small force change while the arm rests (fingers closing on an object) cuts no segment
+    of its own; a press (10 N) does; with the rule off the small one is a boundary too."""
+    hz = 100.0
+    a, b, c = np.zeros(3), np.array([0.2, 0, 0]), np.array([0.2, 0.2, 0])
+    pos = np.concatenate([minimum_jerk(a, b, 100), np.tile(b, (150, 1)),
+                          minimum_jerk(b, c, 100), np.tile(c, (30, 1))])
+    n = len(pos)
+    contact = 130  # 0.3 s into the 1.5 s pause
+    for size, kept in ((2.3, False), (10.0, True)):
+        w = np.zeros((n, 6))
+        w[contact:, 2] = -size
+        d = Demonstration.from_arrays(
+            np.arange(n) / hz, {"ee_pose/right": np.c_[pos, np.tile([1.0, 0, 0, 0], (n, 1))],
+                                "wrench/right": w, "gripper/right": np.ones(n)})
+        got = ZVC().fit([d]).boundaries(d, "right")["position"]
+        assert any(abs(x - 250) <= 10 for x in got), got  # the second motion
+        assert any(abs(x - contact) <= 40 for x in got) == kept, (size, got)
+        off = ZVC(min_path={"position": 0.0}).fit([d]).boundaries(d, "right")["position"]
+        assert any(abs(x - contact) <= 40 for x in off), off

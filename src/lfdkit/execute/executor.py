@@ -142,12 +142,16 @@ def _opening(obs, arm: str) -> float:
 
 def _converged(mps: dict, labels: dict[str, str], frames: dict, obs, x_ref: np.ndarray,
                q_ref: np.ndarray, hand_speed: float, tol: float, ori_tol: float,
-               hand_rest: float) -> bool:
+               hand_rest: float, ee: np.ndarray | None = None,
+               arrive_tol: float | None = None) -> bool:
     """Whether node ``labels``' primitives have run their course (see :func:`execute`)."""
     pos = mps["position"][labels["position"]]
     fp = _frame_pose(frames[pos.frame_name], obs)
-    err = pos.attractor.selection(fp) @ (pos.attractor.goal_world(fp) - x_ref)
-    if float(np.linalg.norm(err)) >= tol:
+    sel, goal = pos.attractor.selection(fp), pos.attractor.goal_world(fp)
+    if float(np.linalg.norm(sel @ (goal - x_ref))) >= tol:
+        return False
+    if arrive_tol is not None and ee is not None and float(
+            np.linalg.norm(sel @ (goal - ee))) >= arrive_tol:
         return False
     if "orientation" in labels:
         ori = mps["orientation"][labels["orientation"]]
@@ -163,7 +167,8 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
             stuck_factor: float = 4.0, min_stuck_seconds: float = 3.0,
             undecided_probability: float = 0.4, undecided_seconds: float = 2.0,
             saturation_error: float = 0.25, saturation_seconds: float = 1.5,
-            end_tolerance: float = 0.01, orientation_tolerance: float = 0.05,
+            end_tolerance: float = 0.005, arrive_tolerance: float | None = 0.005,
+            orientation_tolerance: float = 0.05,
             hand_rest: float = 0.2, record: bool = True) -> Rollout:
     """Run ``skill`` in ``world`` (already reset) and return the :class:`Rollout`.
 
@@ -173,7 +178,10 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
     reference more than ``saturation_error`` m from the hand for ``saturation_seconds``. The
     loop always ends: every limit is finite. A node is left (for a successor or :data:`END`)
     only once its primitives have run their course: the position reference within
-    ``end_tolerance`` m of its goal on the position-controlled axes, the orientation reference
+    ``end_tolerance`` m of its goal on the position-controlled axes, the hand itself within
+    ``arrive_tolerance`` m of it (None: not checked; a hand that cannot get there ends the
+    run as stuck, rather than running the next primitive from the wrong place), the
+    orientation reference
     within ``orientation_tolerance`` rad of its goal, and the gripper's opening changing by less
     than ``hand_rest`` per second (the ZVC's rest threshold for the hand).
     """
@@ -230,7 +238,8 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
             # course: every demonstrated transition came at a rest (module docstring)
             converged = count >= confirm_steps and _converged(
                 mps, graph.nodes_[node], frames, obs, x_ref, q_ref, hand_speed,
-                end_tolerance, orientation_tolerance, hand_rest)
+                end_tolerance, orientation_tolerance, hand_rest,
+                np.asarray(obs.ee_pose[arm], dtype=float)[:3], arrive_tolerance)
             if count >= confirm_steps and converged:
                 if nxt == END:
                     success = bool(world.success())
