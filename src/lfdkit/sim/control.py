@@ -31,6 +31,8 @@ from lfdkit.sim.robot import HOME, TORQUE_LIMITS, RobotNames
 
 __all__ = ["Gains", "LinearLaw", "OperationalSpaceController", "rotation_error"]
 
+_NEG_LIMITS = -TORQUE_LIMITS
+
 
 
 @dataclass(frozen=True)
@@ -130,12 +132,11 @@ class OperationalSpaceController:
         """
         g = self.gains
         J = self.jacobian(data)
+        full = self._M if full_inertia is None else full_inertia
         if full_inertia is None:
-            mujoco.mj_fullM(self.model, data, self._M)
-        else:                            # the caller's ``mj_fullM`` of this state (shared by arms)
-            self._M = full_inertia
+            mujoco.mj_fullM(self.model, data, full)
         vs = self._vs
-        M = self._M[vs, vs] if isinstance(vs, slice) else self._M[np.ix_(vs, vs)]
+        M = full[vs, vs] if isinstance(vs, slice) else full[np.ix_(vs, vs)]
         Minv_Jt = np.linalg.solve(M, J.T)
         # Truncated pseudo-inverse (bounded near singular postures), from the eigen-
         # decomposition of the symmetric positive semi-definite J M^-1 J^T.
@@ -160,11 +161,10 @@ class OperationalSpaceController:
             lamP = lam @ P
             F0 = lamP @ (self._kp * e + self._kd * vel) + Pf @ force
             Dx = lamP * self._kd + Pf * self._kdf
-        Nt = self._eye7 - J.T @ (Minv_Jt @ lam).T
         q0 = data.qpos[self._qs].copy()
         posture = self.posture.copy()
         posture[0] = np.arctan2(pos[1] - self.base[1], pos[0] - self.base[0])  # face the target
-        NtM = Nt @ M
+        NtM = (self._eye7 - J.T @ (Minv_Jt @ lam).T) @ M
         tau0 = J.T @ F0 + NtM @ (g.kp_null * (posture - q0))
         K = -J.T @ (lamP * self._kp) @ J - g.kp_null * NtM
         D = -J.T @ Dx @ J - g.kd_null * NtM
@@ -185,11 +185,8 @@ class LinearLaw:
     def __post_init__(self) -> None:
         object.__setattr__(self, "_q", _index(self.qadr))
         object.__setattr__(self, "_v", _index(self.dofs))
-        hi = np.tile(TORQUE_LIMITS, len(self.c) // 7)
-        object.__setattr__(self, "_hi", hi)
-        object.__setattr__(self, "_lo", -hi)
 
     def torque(self, data: mujoco.MjData) -> np.ndarray:
         """Joint torques ``(7,)`` for the current physics step."""
         tau = self.c + self.K @ data.qpos[self._q] + self.D @ data.qvel[self._v]
-        return np.minimum(np.maximum(tau, self._lo), self._hi)
+        return np.minimum(np.maximum(tau, _NEG_LIMITS), TORQUE_LIMITS)

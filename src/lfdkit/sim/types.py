@@ -7,7 +7,7 @@ anything in the simulation changes; a bad command raises :class:`CommandError`.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Collection, Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -79,11 +79,14 @@ def check_command(cmd: Command, frames: Iterable[str], arms: Iterable[str]) -> N
     """Raise :class:`CommandError` when ``cmd`` cannot be executed; change nothing."""
     if not isinstance(cmd, Command):
         raise CommandError(f"expected a Command, got {type(cmd).__name__}")
-    arms, frames = list(arms), list(frames)
+    if not isinstance(arms, Collection):
+        arms = list(arms)
+    if not isinstance(frames, Collection):
+        frames = list(frames)
     if cmd.arm not in arms:
-        raise CommandError(f"unknown arm {cmd.arm!r}; this task has {arms}")
+        raise CommandError(f"unknown arm {cmd.arm!r}; this task has {list(arms)}")
     if cmd.frame not in frames:
-        raise CommandError(f"unknown frame {cmd.frame!r}; this task has {frames}")
+        raise CommandError(f"unknown frame {cmd.frame!r}; this task has {list(frames)}")
     if cmd.pose is not None:
         p = _vec(cmd.pose, (7,), "pose")
         n = np.linalg.norm(p[3:])

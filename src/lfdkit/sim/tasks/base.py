@@ -35,6 +35,7 @@ if TYPE_CHECKING:
 
 __all__ = ["Task", "TaskNotReadyError", "add_box", "quat_yaw", "yaw_down", "yaw_quat"]
 
+_EYE3 = np.eye(3)
 DOWN = np.array([0.0, 1.0, 0.0, 0.0])
 """Quaternion of the gripper pointing down, fingers closing along world y (the home pose)."""
 
@@ -250,7 +251,8 @@ class Task:
             q = np.empty(4)
             mujoco.mju_mat2Quat(q, d.site_xmat[self._ee[a]])
             ee[a] = np.concatenate([d.site_xpos[self._ee[a]], q])
-            grip[a] = float(np.clip(d.qpos[self._finger_q[a]].sum() / (2 * FINGER_RANGE), 0, 1))
+            i, j = self._finger_q[a]
+            grip[a] = min(1.0, max(0.0, float(d.qpos[i] + d.qpos[j]) / (2 * FINGER_RANGE)))
         objs = {o: np.concatenate([d.xpos[b], d.xquat[b]]) for o, b in self._bodies.items()}
         return Observation(t=float(d.time), ee_pose=ee, gripper=grip,
                            wrench={a: self._world_wrench(a) for a in self.arms},
@@ -279,11 +281,14 @@ class Task:
         self._require_reset()
         check_command(command, self._frames, self.arms)
         tgt = dict(self._target[command.arm])
-        fpose = self.frame_pose(command.frame)
-        R = _pose.quat_to_mat(fpose[3:])
+        world = command.frame == "world"
+        fpose = None if world else self.frame_pose(command.frame)
+        R = _EYE3 if fpose is None else _pose.quat_to_mat(fpose[3:])
         if command.pose is not None:
             p = np.asarray(command.pose, dtype=float)
-            w = _pose.compose(fpose, np.concatenate([p[:3], p[3:] / np.linalg.norm(p[3:])]))
+            w = np.concatenate([p[:3], p[3:] / np.linalg.norm(p[3:])])
+            if fpose is not None:
+                w = _pose.compose(fpose, w)
             tgt["pos"], tgt["quat"] = w[:3], w[3:]
         vel = np.zeros(6) if command.velocity is None else np.asarray(command.velocity, float)
         tgt["vel"] = np.concatenate([R @ vel[:3], R @ vel[3:]])
