@@ -9,45 +9,10 @@ import pytest
 from lfdkit.data.synthetic import bimanual_reach
 from lfdkit.errors import LfdkitError
 from lfdkit.execute.fsa_replay import replay
-from lfdkit.sim.types import Observation
 from lfdkit.structure.niekum import learn_niekum
 from lfdkit.structure.skill import Skill
 
-DOWN = np.array([0.0, 1.0, 0.0, 0.0])
-
-
-class TwoArmWorld:
-    """Kinematic arms (they go where commanded); success = each gripper closed within 1.5 cm of
-    its object (right: cube, left: cup)."""
-
-    dt = 0.01
-
-    def __init__(self, cube, cup):
-        self.obj = {"cube": np.r_[cube, 1, 0, 0, 0], "cup": np.r_[cup, 1, 0, 0, 0]}
-        self.ee = {"right": np.r_[0.3, -0.3, 0.4, DOWN], "left": np.r_[0.3, 0.3, 0.4, DOWN]}
-        self.grip = {"right": 1.0, "left": 1.0}
-        self.t = 0.0
-
-    def observe(self):
-        return Observation(self.t, {a: p.copy() for a, p in self.ee.items()}, dict(self.grip),
-                           {a: np.zeros(6) for a in self.ee}, np.zeros(2),
-                           {k: v.copy() for k, v in self.obj.items()})
-
-    def step(self, cmd):
-        self.ee[cmd.arm] = np.asarray(cmd.pose, float).copy()
-        self.grip[cmd.arm] = float(cmd.gripper)
-        self.t += self.dt
-        return self.observe()
-
-    def frame_pose(self, name):
-        return self.obj[name].copy() if name in self.obj else np.r_[0, 0, 0, 1.0, 0, 0, 0]
-
-    def held(self, arm, obj):
-        return self.grip[arm] < 0.5 and np.linalg.norm(self.ee[arm][:3] - self.obj[obj][:3]) \
-            < 0.015
-
-    def success(self):
-        return self.held("right", "cube") and self.held("left", "cup")
+from ._two_arm import TwoArmWorld
 
 
 @pytest.fixture(scope="module")
