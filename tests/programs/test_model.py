@@ -124,3 +124,15 @@ def test_frozen_core_trains_only_new_rows():
     assert not torch.equal(before["m_key"][top], after["m_key"][top])
     assert top not in called_programs(data)  # nothing calls the top-level program
     assert ArrayEnv([1]).sorted_ok()
+
+
+def test_callset_keeps_each_distinct_call_once():
+    programs = new_model(["array"]).config.programs
+    one = CallSet.from_traces([sort_trace([5, 1, 1, 1, 1])], programs)
+    two = CallSet.from_traces([sort_trace([5, 1, 1, 1, 1])] * 2, programs)
+    every = CallSet.from_traces([sort_trace([5, 1, 1, 1, 1])], programs, distinct=False)
+    assert len(two.prog) == len(one.prog) < len(every.prog)
+    assert set(one.by_program) == set(every.by_program)
+    keys = {(int(p), one.obs[s:s + n].tobytes()) for p, s, n in
+            zip(one.prog, one.start, one.length, strict=True)}
+    assert len(keys) == len(one.prog)
