@@ -304,3 +304,29 @@ def test_teacher_succeeds_on_straight_layouts():
     task = make_task("table_leg")
     ok = sum(teach(task, seed)[1] for seed in range(50))
     assert ok >= 49
+
+
+@pytest.mark.slow
+def test_holding_the_tabletop_matters(monkeypatch):
+    """Without the right hand pressing on it, the screwing turns the tabletop, not the leg."""
+    from lfdkit.sim.tasks import _table_leg_script as script
+    from lfdkit.sim.tasks.base import quat_yaw
+
+    def let_go(task, t):
+        script._use(t, "right")
+        t.grip("release leg", 1.0, frame="leg", duration=0.4)
+        t.move("back off", script._ee(task, "right")[:3] + [0, -0.1, 0.05], frame="leg")
+
+    turned = {}
+    for held in (True, False):
+        if not held:
+            monkeypatch.setattr(script, "_hold_tabletop", let_go)
+            monkeypatch.setattr(script, "_pressing", lambda task: True)
+        task = make_task("table_leg")
+        task.reset(3)
+        y0 = quat_yaw(task.frame_pose("tabletop")[3:])
+        _, ok = teach(task, 3)
+        turned[held] = (ok, abs(quat_yaw(task.frame_pose("tabletop")[3:]) - y0), task.turned)
+    assert turned[True][0] and turned[True][1] < np.deg2rad(5)
+    assert not turned[False][0] and turned[False][1] > np.deg2rad(10)
+    assert turned[False][2] < TL.TIGHT_TURN - 1.0

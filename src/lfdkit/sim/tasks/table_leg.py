@@ -17,7 +17,9 @@ plate (it cuts its way in). As the leg goes in, the thread draws it upright onto
 (the weld's relative pose is interpolated towards the axis over the first 40 % of the depth). It is
 tight after ``TIGHT_TURN`` rad (about two wrist cycles): the joints' limits stop it. The thread
 resists with a friction torque larger than the one the plate's friction on the table can take
-unless it is held down, so the other arm must hold the tabletop while one screws.
+unless it is held down, so the other arm must hold the tabletop while one screws (measured: held,
+the plate turns 2 degrees while the leg goes in; not held, it turns 25 degrees and after six
+cycles the leg has gone in a third of the way).
 
 Success: screwed in to ``TIGHT_DEPTH``, neither gripper touching the leg, the leg upright (tilt
 below 10 degrees).
@@ -41,7 +43,7 @@ Layout families (constructor ``family``; the seed draws the layout within it; bo
   straight demonstrations show: from above, fingers across the leg), replayed with its goal
   shifted into the leg's frame, is rolled with it: the gripper comes in tilted by about 50 degrees
   from the batten's side, a finger runs into the batten and the table 6 cm before the grasp pose,
-  and the fingers close on nothing (measured: 0 of 6 such grasps lift the leg). The teacher grasps
+  and the fingers close on nothing (measured: 0 of 10 such grasps lift the leg). The teacher grasps
   it from straight above, 8 cm from its centre towards the screw, where both fingers pass beside
   the leg and clear of the batten.
 
