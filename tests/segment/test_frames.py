@@ -56,3 +56,22 @@ def test_a_carried_object_is_not_the_frame_of_the_motion_that_carries_it():
     assert "cube" not in out.info["frame_spread"]["carry"]
     assert out.info["frames"]["carry"] == "target"
     assert out.info["frames"]["reach"] == "cube"  # heading for the cube is not carrying it
+
+
+def test_a_segment_carrying_its_labels_frame_gets_none():
+    from lfdkit.data.segment import Segment
+    from lfdkit.data.synthetic import pick_and_place
+    from lfdkit.segment.base import Segmentation
+    from lfdkit.segment.frames import assign_frames
+
+    demos = [pick_and_place(s) for s in range(4)]
+    # one label for reaching the cube (3 demos) and, in the 4th, carrying it: the label's
+    # frame is the cube, but the carrying segment moves the cube along
+    segs = []
+    for i, d in enumerate(demos):
+        t = {s.label: s for s in d.truth}
+        lab = "carry" if i == 3 else "reach"
+        segs.append([Segment(t[lab].start, t[lab].end, "x")])
+    out = assign_frames(demos, Segmentation("s", [f"d{i}" for i in range(4)], segs))
+    assert out.info["frames"]["x"] == "cube"
+    assert [s[0].frame for s in out.segments] == ["cube", "cube", "cube", "none"]

@@ -20,7 +20,9 @@ along). With ``exclude_attached`` (default), a frame is *attached* to a segment 
 effector moves (more than ``attached_motion`` metres or ten times that in radians, in the world)
 while its pose in that frame stays within ``attached_tol`` metres and ``10 attached_tol``
 radians; a frame attached to at least half of a label's segments is not a candidate for that
-label. The world and the frames declared without a parent never move and are never attached.
+label, and a segment that carries its label's frame gets ``"none"`` (replayed as a displacement:
+a wrist turning the leg it holds). The world and the frames declared without a parent never
+move and are never attached.
 """
 
 from __future__ import annotations
@@ -117,8 +119,18 @@ def assign_frames(demos: Sequence[Demonstration], segmentation: Segmentation, *,
         second = sp[order[1]] if len(order) > 1 else float("inf")
         chosen[label] = order[0]
         conf[label] = float(1.0 - best / second) if np.isfinite(second) and second > 0 else 1.0
-    new = [[Segment(**{**s.__dict__, "frame": chosen[s.label], "confidence": conf[s.label]})
-            for s in segs] for segs in segmentation.segments]
+    seen: dict[str | int, int] = {}
+    new = []
+    for segs in segmentation.segments:
+        row = []
+        for s in segs:
+            k = seen.get(s.label, 0)
+            seen[s.label] = k + 1
+            fr, cf = chosen[s.label], conf[s.label]
+            if exclude_attached and fr in attached.get(s.label, [set()] * (k + 1))[k]:
+                fr, cf = "none", 0.0          # this one carries its label's frame along
+            row.append(Segment(**{**s.__dict__, "frame": fr, "confidence": cf}))
+        new.append(row)
     info = dict(segmentation.info)
     info["frames"] = {str(k): v for k, v in chosen.items()}
     info["frame_spread"] = spreads
