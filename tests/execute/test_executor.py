@@ -112,9 +112,11 @@ def test_observation_features_equal_state_features():
         tare = rng.normal(size=6)
         ch = {k: np.asarray(v, float)[None] for k, v in o.channels().items()}
         one = Demonstration(np.zeros(1), ch, frames=[cyl])
-        want = state_features(one, [f.name for f in frames], "right", tare=tare)[0]
-        got = observation_features(o, frames, "right", tare)
-        np.testing.assert_allclose(got, want, atol=1e-12)
+        for torque in (False, True):
+            want = state_features(one, [f.name for f in frames], "right", tare=tare,
+                                  torque=torque)[0]
+            got = observation_features(o, frames, "right", tare, torque)
+            np.testing.assert_allclose(got, want, atol=1e-12)
 
 
 def test_quaternion_helpers_match_transforms():

@@ -113,10 +113,12 @@ def _rotation_matrix(q: np.ndarray) -> np.ndarray:
                      [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
 
 
-def observation_features(obs, frames: list, arm: str, tare: np.ndarray) -> np.ndarray:
+def observation_features(obs, frames: list, arm: str, tare: np.ndarray,
+                         torque: bool = False) -> np.ndarray:
     """:func:`~lfdkit.structure.sequence_graph.state_features` of one observation, computed
     directly (the executor's hot path): the hand's position in each frame (cylindrical frames
-    as ``(r, theta, h)``), the world force relative to ``tare (6,)``, the gripper opening."""
+    as ``(r, theta, h)``), the world force (and with ``torque`` the torque) relative to
+    ``tare (6,)``, the gripper opening."""
     p = np.asarray(obs.ee_pose[arm], dtype=float)[:3]
     parts = []
     for f in frames:
@@ -129,8 +131,8 @@ def observation_features(obs, frames: list, arm: str, tare: np.ndarray) -> np.nd
             local = np.array([np.hypot(local[0], local[1]),
                               np.arctan2(local[1], local[0]), local[2]])
         parts.append(local)
-    force = np.asarray(obs.wrench[arm], dtype=float)[:3] - np.asarray(tare, dtype=float)[:3]
-    return np.concatenate([*parts, force, [_opening(obs, arm)]])
+    w = np.asarray(obs.wrench[arm], dtype=float)[:6] - np.asarray(tare, dtype=float)[:6]
+    return np.concatenate([*parts, w if torque else w[:3], [_opening(obs, arm)]])
 
 
 def _opening(obs, arm: str) -> float:
@@ -204,7 +206,7 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
     feature_frames = [frames[f] for f in graph.frames_]
 
     def features(o) -> np.ndarray:
-        return observation_features(o, feature_frames, arm, tare)
+        return observation_features(o, feature_frames, arm, tare, graph.torque)
 
     observations = [obs]
     node = graph.start(features(obs))

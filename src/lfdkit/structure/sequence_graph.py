@@ -49,10 +49,11 @@ CLASSIFIERS = ("logistic", "knn")
 
 
 def state_features(demo: Demonstration, frames: Sequence[str], arm: str, *,
-                   tare: np.ndarray | None = None) -> np.ndarray:
+                   tare: np.ndarray | None = None, torque: bool = False) -> np.ndarray:
     """The feature state ``(T, 3 * len(frames) + 4)``: position in every frame (m; cylindrical
     frames as r, theta, h), the wrist force in the world (N) relative to ``tare`` (default: the
-    demo's first 0.2 s), and the gripper opening."""
+    demo's first 0.2 s), with ``torque`` also the wrist torque (N m; then ``+ 7`` columns),
+    and the gripper opening."""
     if tare is None:
         demo = tare_wrench(demo)
     else:
@@ -64,6 +65,8 @@ def state_features(demo: Demonstration, frames: Sequence[str], arm: str, *,
     parts = [ts.position[arm][f] for f in frames]
     w = ts.wrench.get(arm, {}).get("world")
     parts.append(np.zeros((len(demo), 3)) if w is None else w[:, :3])
+    if torque:
+        parts.append(np.zeros((len(demo), 3)) if w is None else w[:, 3:6])
     parts.append(ts.hand.get(arm, np.ones((len(demo), 1))))
     return np.concatenate(parts, axis=1)
 
@@ -130,6 +133,9 @@ class SequenceGraph:
     classifier : "logistic" (default, C = ``C``) or "knn" (``n_neighbors``).
     min_node_seconds : runs of a triple shorter than this are absorbed.
     switch_seconds : the end of each visit labelled with its successor.
+    torque : the wrist torque among the features (the paper's feature state has the whole
+        wrench): a bulb's thread still holds the wrist at the end of a turn that did not free
+        it, and lets go of it after one that did.
     random_state : seed of the classifiers' solvers.
 
     Attributes
@@ -144,7 +150,7 @@ class SequenceGraph:
                  node_entities: Sequence[str] | None = None, classifier: str = "logistic",
                  C: float = 1.0, n_neighbors: int = 5,
                  min_node_seconds: float = 0.15, switch_seconds: float = 0.2,
-                 random_state: int | None = 0) -> None:
+                 torque: bool = True, random_state: int | None = 0) -> None:
         self.entities = entities
         self.node_entities = node_entities
         self.classifier = classifier
@@ -152,6 +158,7 @@ class SequenceGraph:
         self.n_neighbors = n_neighbors
         self.min_node_seconds = min_node_seconds
         self.switch_seconds = switch_seconds
+        self.torque = torque
         self.random_state = random_state
 
     # ----------------------------------------------------------------- build
@@ -220,7 +227,7 @@ class SequenceGraph:
                     c.update(lab[e][a:b].tolist())
                 runs.append((index[triple], a, b))
             self.visits_.append(runs)
-            feats.append(state_features(demo, self.frames_, arm))
+            feats.append(state_features(demo, self.frames_, arm, torque=self.torque))
         # entities that do not define nodes take the primitive active longest in each node
         for node, v in zip(self.nodes_, votes, strict=True):
             for e, c in v.items():
@@ -274,7 +281,8 @@ class SequenceGraph:
             # feature that barely varied in the demos (the wrench in free air) must not
             # dominate the decision when it varies a little more in a new situation
             d = len(self.columns_[i])
-            floor = np.r_[np.full(d, 0.01), 1.0, np.full(3, 1.0), 0.1]
+            floor = np.r_[np.full(d, 0.01), 1.0, np.full(3, 1.0),
+                          np.full(3 if self.torque else 0, 0.01), 0.1]
             self.node_scaling_[i] = (mu, np.maximum(sd, floor))
             zs = (z - mu) / self.node_scaling_[i][1]
             self.node_range_[i] = (zs.min(axis=0), zs.max(axis=0))
@@ -297,7 +305,7 @@ class SequenceGraph:
         x = np.atleast_2d(x)
         d = x[:, self.columns_[node]] - np.resize(self.goals_[node], len(self.columns_[node]))
         dist = np.log(np.linalg.norm(d, axis=1, keepdims=True) + 1e-3)
-        return np.concatenate([d, dist, x[:, -4:]], axis=1)
+        return np.concatenate([d, dist, x[:, -(7 if self.torque else 4):]], axis=1)
 
     def _train(self, x: np.ndarray, y: np.ndarray) -> _Fitted:
         classes = np.unique(y)
@@ -359,7 +367,7 @@ class SequenceGraph:
                        else list(self.node_entities), "classifier": self.classifier,
                        "C": self.C, "n_neighbors": self.n_neighbors,
                        "min_node_seconds": self.min_node_seconds,
-                       "switch_seconds": self.switch_seconds,
+                       "switch_seconds": self.switch_seconds, "torque": self.torque,
                        "random_state": self.random_state},
             "frames": list(self.frames_), "arm": self.arm_, "nodes": self.nodes_,
             "edges": [[i, j, c] for (i, j), c in sorted(self.edges_.items())],
@@ -379,7 +387,7 @@ class SequenceGraph:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> SequenceGraph:
-        g = cls(**d["params"])
+        g = cls(**{"torque": False, **d["params"]})  # skills saved before torque: without
         g.node_entities_ = tuple(g.node_entities or g.entities)
         g.frames_ = [str(f) for f in d["frames"]]
         g.arm_ = str(d["arm"])
