@@ -83,7 +83,10 @@ def train_task(recipe: str, *, examples: int | None = None, seed: int = 0,
             raise NPIError("the max task needs a trained sort or multi model to extend "
                            "(--base MODEL_DIR)")
         model = base
-        rows = model.add_programs(["array/RJMP", "array/MAX"], seed=seed)
+        # RJMP starts from BUBBLE's embedding, the program it resembles most: both move
+        # pointer 2 right and then call a sub-program until pointer 2 leaves the array.
+        rows = model.add_programs(["array/RJMP", "array/MAX"], seed=seed,
+                                  like={"array/RJMP": "array/BUBBLE"})
         data = CallSet.from_traces(task_traces("max", examples, seed),
                                    model.config.programs)
         replay = CallSet.from_traces(task_traces("sort", 4, seed + 1), model.config.programs)

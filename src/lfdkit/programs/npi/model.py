@@ -172,12 +172,20 @@ class NPI(nn.Module):
     def index(self, name: str) -> int:
         return self.config.programs.index(name)
 
-    def add_programs(self, names: list[str], seed: int = 0) -> list[int]:
-        """Add program slots (new rows of M_prog and M_key); returns their indices."""
+    def add_programs(self, names: list[str], seed: int = 0,
+                     like: dict[str, str] | None = None) -> list[int]:
+        """Add program slots (new rows of M_prog and M_key); returns their indices.
+
+        ``like`` maps a new program to an existing one whose embedding its own starts from
+        (its key is always new and random).
+        """
         g = torch.Generator().manual_seed(seed)
         c = self.config
         new = [n for n in names if n not in c.programs]
         emb = torch.randn(len(new), c.prog_dim, generator=g)
+        for i, name in enumerate(new):
+            if like and name in like:
+                emb[i] = self.m_prog.data[c.programs.index(like[name])]
         key = torch.randn(len(new), c.key_dim, generator=g)
         self.m_prog = nn.Parameter(torch.cat([self.m_prog.data, emb]))
         self.m_key = nn.Parameter(torch.cat([self.m_key.data, key]))

@@ -225,7 +225,7 @@ def fit(model: NPI, data: CallSet, *, iterations: int = 20000, batch_size: int =
         if it % eval_every == 0 or it == iterations or out_of_time:
             errs = program_errors(model, data, rng)
             if replay is not None:
-                errs.update({k + 0: v for k, v in program_errors(model, replay, rng).items()
+                errs.update({k: v for k, v in program_errors(model, replay, rng, 512).items()
                              if k not in errs})
             named = {model.config.programs[p]: e for p, e in errs.items()}
             log.seconds = time.perf_counter() - start
