@@ -92,3 +92,18 @@ def test_bparhmm_inner_runs_and_is_deterministic():
     assert a.to_dict() == b.to_dict()
     assert all(str(s.label).split(":")[0] in ("left", "right") for segs in a.segments
                for s in segs)
+
+
+def test_gripper_changes_are_forced_breaks():
+    from lfdkit.segment.arms import gripper_cuts
+
+    d = two_arm_demo(0)
+    (arm, a, b), (arm2, c, e) = active_chunks(d)
+    g = d.channels["gripper/right"][:, 0]
+    first_closed = int(np.flatnonzero(g < 0.5)[0])
+    assert gripper_cuts(d, "right", a, b) == [first_closed]
+    assert gripper_cuts(d, "left", c, e) == [int(np.flatnonzero(
+        d.channels["gripper/left"][:, 0] < 0.5)[0])]
+    seg = PerArmSegmenter(method="test-gripper-cuts", every=1, min_seconds=0.05,
+                          random_state=0).fit_segment([d])
+    assert first_closed in [s.start for s in seg.segments[0]]

@@ -2,12 +2,13 @@
 
 A bimanual demonstration records which arm is active as ``arm_switch`` events (the event's
 ``arm`` is the arm that becomes active). The demo is cut at every switch into *chunks*; each
-chunk belongs to its active arm. The chunks of one arm are segmented together by one inner
-segmenter (BP-AR-HMM by default) on that arm's own channels (``ee_pose/<arm>``,
-``gripper/<arm>``), so each arm has its own library of motion categories, and no segment spans
-an arm switch. A segment's label is ``"<arm>:<mode>"``. Each arm's labels then get a coordinate
-frame by :func:`lfdkit.segment.frames.assign_frames` (the frame in which the segments' end
-points cluster; ``"none"`` when none is tight).
+chunk belongs to its active arm; chunks are cut again where the active arm's fingers start to
+open or close (contact changes, :func:`gripper_cuts`). The chunks of one arm are segmented
+together by one inner segmenter (BP-AR-HMM by default) on that arm's own channels
+(``ee_pose/<arm>``, ``gripper/<arm>``), so each arm has its own library of motion categories,
+and no segment spans an arm switch. A segment's label is ``"<arm>:<mode>"``. Each arm's labels
+then get a coordinate frame by :func:`lfdkit.segment.frames.assign_frames` (the frame in which
+the segments' end points cluster; ``"none"`` when none is tight).
 
 The arm active before the first switch is the arm of a switch at the demo's first instant if
 there is one, else ``meta["initial_arm"]``, else (two arms) the arm the first switch is *not*
@@ -33,7 +34,7 @@ from lfdkit.errors import LfdkitError
 from lfdkit.segment.base import Segmentation, Segmenter, get_segmenter, register_segmenter
 from lfdkit.segment.frames import assign_frames
 
-__all__ = ["PerArmSegmenter", "active_chunks", "downsample"]
+__all__ = ["PerArmSegmenter", "active_chunks", "downsample", "gripper_cuts"]
 
 ARM_SWITCH = "arm_switch"
 
@@ -77,6 +78,30 @@ def active_chunks(demo: Demonstration) -> list[tuple[str, int, int]]:
     return out
 
 
+def gripper_cuts(demo: Demonstration, arm: str, start: int, end: int, *,
+                 rate: float = 0.5, min_gap: float = 0.2) -> list[int]:
+    """Sample indices in ``[start, end)`` where ``arm``'s fingers start to open or close (the
+    opening changes faster than ``rate`` per second after being still), at least ``min_gap``
+    seconds from the range's ends and from each other: contact changes as forced breaks, as
+    Manschitz et al. (2020) cut at contact changes."""
+    key = f"gripper/{arm}"
+    if key not in demo.channels or end - start < 3:
+        return []
+    g = demo.channels[key][start:end, 0]
+    t = demo.t[start:end]
+    speed = np.r_[0.0, np.abs(np.diff(g)) / np.maximum(np.diff(t), 1e-9)]
+    moving = speed > rate                  # moving[i]: sample i differs from sample i - 1
+    onsets = np.flatnonzero(moving[1:] & ~moving[:-1]) + 1
+    out: list[int] = []
+    for i in onsets:
+        if t[i] - t[0] < min_gap or t[-1] - t[i] < min_gap:
+            continue
+        if out and t[i] - demo.t[out[-1]] < min_gap:
+            continue
+        out.append(start + int(i))
+    return out
+
+
 def downsample(demo: Demonstration, every: int) -> Demonstration:
     """Every ``every``-th sample of ``demo`` (channels and times only; for segmenting)."""
     if every <= 1:
@@ -116,6 +141,8 @@ class PerArmSegmenter(Segmenter):
     min_seconds : shortest segment kept; shorter ones join their neighbour.
     frames : candidate frames for frame assignment (default: every frame all demos have).
     frame_threshold : spread (m) above which a label's frame is ``"none"``.
+    gripper_breaks : also break where the active arm's fingers start to open or close
+        (:func:`gripper_cuts`).
     random_state : seed (one child seed per arm).
 
     Attributes
@@ -130,13 +157,14 @@ class PerArmSegmenter(Segmenter):
     def __init__(self, *, method: str = "bparhmm", params: dict[str, Any] | None = None,
                  every: int = 5, min_seconds: float = 0.3,
                  frames: Sequence[str] | None = None, frame_threshold: float = 0.05,
-                 random_state: int | None = None) -> None:
+                 gripper_breaks: bool = True, random_state: int | None = None) -> None:
         self.method = method
         self.params = params
         self.every = every
         self.min_seconds = min_seconds
         self.frames = frames
         self.frame_threshold = frame_threshold
+        self.gripper_breaks = gripper_breaks
         self.random_state = random_state
 
     def _inner(self, arm: str, seed: np.random.SeedSequence) -> Segmenter:
@@ -168,6 +196,15 @@ class PerArmSegmenter(Segmenter):
             raise LfdkitError("internal: per-arm segments do not cover the demo")
         return out
 
+    def _chunks(self, demo: Demonstration) -> list[tuple[str, int, int]]:
+        """Arm-switch chunks, cut further where the active arm's fingers start to move."""
+        out = []
+        for arm, a, b in active_chunks(demo):
+            cuts = gripper_cuts(demo, arm, a, b) if self.gripper_breaks else []
+            edges = [a, *cuts, b]
+            out += [(arm, x, y) for x, y in zip(edges[:-1], edges[1:], strict=True) if y > x]
+        return out
+
     def fit(self, demos: Sequence[Demonstration]) -> PerArmSegmenter:
         demos = list(demos)
         if not demos:
@@ -175,7 +212,7 @@ class PerArmSegmenter(Segmenter):
         per_arm: dict[str, list[tuple[int, int, int]]] = {}
         plan = []
         for i, d in enumerate(demos):
-            chunks = active_chunks(d)
+            chunks = self._chunks(d)
             plan.append(chunks)
             for arm, s, e in chunks:
                 per_arm.setdefault(arm, []).append((i, s, e))
@@ -228,7 +265,7 @@ class PerArmSegmenter(Segmenter):
             raise LfdkitError("per-arm segmenter: call fit first")
         if demo.name in seg.demos and len(seg[demo.name]) and seg[demo.name][-1].end == len(demo):
             return list(seg[demo.name])
-        chunks = active_chunks(demo)
+        chunks = self._chunks(demo)
         labels = []
         for arm, s, e in chunks:
             if arm not in self.segmenters_:

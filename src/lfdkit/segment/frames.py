@@ -19,7 +19,9 @@ as the frame the motion heads for, and a goal in it would never move the hand (t
 along). With ``exclude_attached`` (default), a frame is *attached* to a segment when the end
 effector moves (more than ``attached_motion`` metres or ten times that in radians, in the world)
 while its pose in that frame stays within ``attached_tol`` metres and ``10 attached_tol``
-radians; a frame attached to at least half of a label's segments is not a candidate for that
+radians, or when its motion in that frame, ``|dp| + 0.05 m * |dtheta|`` (largest over the
+segment), is under 0.4 of its motion in the world (a hand that turns a leg and lets go at the
+end); a frame attached to at least half of a label's segments is not a candidate for that
 label, and a segment that carries its label's frame gets ``"none"`` (replayed as a displacement:
 a wrist turning the leg it holds). The world and the frames declared without a parent never
 move and are never attached.
@@ -39,6 +41,12 @@ from lfdkit.segment.base import Segmentation
 
 __all__ = ["assign_frames", "endpoint_spread"]
 
+LEVER = 0.05
+"""Metres per radian when a pose change is summed into one number (a 5 cm lever)."""
+ATTACHED_RATIO = 0.4
+"""A frame whose pose change relative to the hand is under this fraction of the hand's own
+pose change in the world moves with the hand."""
+
 
 def endpoint_spread(points: np.ndarray) -> float:
     """RMS radius of ``points (n, k)`` about their mean (module docstring)."""
@@ -52,7 +60,7 @@ def assign_frames(demos: Sequence[Demonstration], segmentation: Segmentation, *,
                   arm: str | None = None, frames: Sequence[str] | None = None,
                   threshold: float = 0.05, min_segments: int = 2,
                   exclude_attached: bool = True, attached_tol: float = 0.01,
-                  attached_motion: float = 0.02) -> Segmentation:
+                  attached_motion: float = 0.005) -> Segmentation:
     """A copy of ``segmentation`` with every segment's ``frame`` (and ``confidence``) set.
 
     Parameters
@@ -164,6 +172,7 @@ def _attached(demo: Demonstration, ts, arm: str, frames: Sequence[str], s: Segme
         if f in ts.cylindrical:
             continue
         lin, ang = extent(pos, ts.orientation[arm][f][s.start:s.end])
-        if lin <= tol and ang <= 10 * tol:
+        if (lin <= tol and ang <= 10 * tol) or \
+                lin + LEVER * ang <= ATTACHED_RATIO * (lin_w + LEVER * ang_w):
             out.add(f)
     return out
