@@ -101,12 +101,11 @@ def test_wrong_answer_is_detected():
 
 @settings(max_examples=20, deadline=None, derandomize=True)
 @given(st.lists(st.integers(0, 9), min_size=2, max_size=12))
-def test_rshift_always_runs_in_the_context_bstep_taught_it(values):
+def test_rshift_always_starts_with_pointer_2_right_of_pointer_1(values):
     """RJMP reuses RSHIFT only in the configuration BSTEP taught it (the frozen core)."""
     env = ArrayEnv(values)
     for _, name, args in max_trace(values).events:
         if name == "RSHIFT":
             assert env.ptr[1] == env.ptr[0] + 1
-            assert env.ptr[2] < env.n - 1  # pointer 3 before the end, as inside BSTEP
         if name == ACT:
             env.act(args)

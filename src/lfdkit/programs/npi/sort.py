@@ -14,20 +14,20 @@ RIGHT; ``(1, p, q)`` swaps the values under pointers ``p`` and ``q``. The progra
 - ``COMPSWAP``: swap the values under pointers 1 and 2 if the first is larger;
 - ``RSHIFT`` / ``LSHIFT``: move pointers 1 and 2 RIGHT / LEFT;
 - ``RESET``: ``LSHIFT`` while pointer 1 is not at the start, pointer 2 LEFT, pointer 3 RIGHT;
-- ``RJMP`` (learned later with a frozen core): pointer 3 LEFT, pointer 2 RIGHT, then ``RSHIFT``
-  while pointer 1 is not at the end;
+- ``RJMP`` (learned later with a frozen core): pointer 2 RIGHT, then ``RSHIFT`` while pointer 1
+  is not at the end;
 - ``MAX``: ``BUBBLESORT``, then ``RJMP``; the maximum is then under pointer 1.
 
 The paper does not spell out where ``RESET`` leaves pointer 2; it is put back on pointer 1
 here, so every ``BUBBLE`` starts from the same configuration.
 
-A frozen core can reuse a sub-program only in the observation contexts it was learned in, and
-``RSHIFT`` is learned only inside ``BSTEP``: pointer 2 on pointer 1's right neighbour, pointer 3
-before the end. ``RJMP`` therefore first puts pointer 3 back one cell and pointer 2 right of
-pointer 1 (``BUBBLESORT`` leaves them at the end and on pointer 1); with both pointers on one
-cell a frozen ``RSHIFT`` stopped after its first move, and with pointer 3 at the end it moved
-pointer 2 first, each in about half of the MAX runs. ``RSHIFT`` then sees what it saw in the
-last pass of the sort.
+A frozen core reuses a sub-program reliably only in the observation contexts it was learned
+in, and ``RSHIFT`` is learned only inside ``BSTEP``, with pointer 2 on pointer 1's right
+neighbour. ``RJMP`` therefore first moves pointer 2 there (``RESET`` leaves it on pointer 1):
+with both pointers on one cell a frozen ``RSHIFT`` stopped after its first move in about half
+of the MAX runs. Pointer 3 stays at the end, where ``RSHIFT`` never saw it; putting it back
+would need ``ACT(PTR 3 LEFT)``, an argument combination the sort core never emits, which a
+frozen core could not learn to emit (9% step error left after 12 minutes).
 """
 
 from __future__ import annotations
@@ -140,7 +140,6 @@ def _reset(t: Tracer, args: tuple) -> None:
 
 
 def _rjmp(t: Tracer, args: tuple) -> None:
-    t.act((MOVE, 2, LEFT))
     t.act((MOVE, 1, RIGHT))
     while not _at_end(t.env, 0):
         t.call("RSHIFT")
