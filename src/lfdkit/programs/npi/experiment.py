@@ -89,7 +89,11 @@ def train_task(recipe: str, *, examples: int | None = None, seed: int = 0,
                                   like={"array/RJMP": "array/BUBBLE"})
         data = CallSet.from_traces(task_traces("max", examples, seed),
                                    model.config.programs)
-        replay = CallSet.from_traces(task_traces("sort", 4, seed + 1), model.config.programs)
+        # Old calls replayed: sorts of 32 arrays per length and of every array of length 2
+        # (the moved BUBBLESORT key captured BSTEP's calls on two-digit arrays).
+        pairs = [TASKS["sort"].trace([a, b]) for a in range(10) for b in range(10)]
+        replay = CallSet.from_traces(task_traces("sort", 32, seed + 1) + pairs,
+                                     model.config.programs)
         # Only the new programs' calls are learned; old calls are replayed so that the new
         # keys do not capture them. Keys never learned before (BUBBLESORT's) may move.
         data.by_program = {p: data.by_program[p] for p in rows}
@@ -97,7 +101,7 @@ def train_task(recipe: str, *, examples: int | None = None, seed: int = 0,
                      if j not in rows and j not in called_programs(replay)]
         freeze_except(model, rows, unlearned)
         log = fit(model, data, seed=seed, iterations=iterations, max_seconds=left(),
-                  replay=replay, lr=5e-2, callback=callback)
+                  replay=replay, guard=rows + unlearned, lr=5e-2, callback=callback)
         tasks = [t for t in ("addition", "sort") if TASKS[t].domain in model.config.domains]
         tasks.append("max")
         model.requires_grad_(True)

@@ -116,8 +116,13 @@ class CallSet:
                 "next_args": torch.from_numpy(self.next_args[idx])}
 
 
-def step_losses(model: NPI, b: dict):
-    """Per-step loss (B, T) and per-step correctness (B, T) of a teacher-forced batch."""
+def step_losses(model: NPI, b: dict, guard: list[int] | None = None, margin: float = 2.0):
+    """Per-step loss (B, T) and per-step correctness (B, T) of a teacher-forced batch.
+
+    ``guard`` (optional): programs whose keys must not capture these calls; a step that
+    calls another program also pays ``max(0, z_guard - z_target + margin)``, ``z`` the
+    key logits (used on old calls replayed while new programs are learned).
+    """
     end, logits, arg_logits = model(b["domain"], b["prog"], b["args"], b["obs"], b["lengths"])
     call = 1.0 - b["end"]
     bce = nn.functional.binary_cross_entropy_with_logits(end, b["end"], reduction="none")
@@ -127,6 +132,10 @@ def step_losses(model: NPI, b: dict):
     ce_args = nn.functional.cross_entropy(arg_logits.flatten(0, 2), b["next_args"].flatten(),
                                           reduction="none").view_as(b["next_args"]).sum(-1)
     loss = bce + call * (ce_prog + ce_args)
+    if guard:
+        z_tgt = logits.gather(-1, tgt[..., None])[..., 0].clamp_min(-1e4)
+        hinge = torch.relu(logits[..., guard].max(-1).values - z_tgt + margin)
+        loss = loss + call * hinge
     with torch.no_grad():
         ok_end = (end > 0) == (b["end"] > 0.5)
         ok_call = (logits.argmax(-1) == tgt) & (arg_logits.argmax(-1) == b["next_args"]).all(-1)
@@ -184,6 +193,7 @@ def program_errors(model: NPI, data: CallSet, rng: np.random.Generator,
 def fit(model: NPI, data: CallSet, *, iterations: int = 20000, batch_size: int = 64,
         lr: float = 1e-3, seed: int = 0, eval_every: int = 100, temperature: float = 0.5,
         patience: int = 5, max_seconds: float | None = None, replay: CallSet | None = None,
+        guard: list[int] | None = None,
         callback: Callable[[int, dict[str, float]], None] | None = None) -> TrainLog:
     """Train ``model`` on ``data`` with the adaptive curriculum; returns a :class:`TrainLog`.
 
@@ -192,7 +202,10 @@ def fit(model: NPI, data: CallSet, *, iterations: int = 20000, batch_size: int =
     ``patience`` checks in a row; then restores the parameters of the latest check
     with the lowest summed error (the error rates bounce as Adam keeps moving). ``replay``
     (optional) adds calls of old programs to each batch (for new programs learned with a
-    frozen core: the new keys must not capture old calls). ``callback(iteration,
+    frozen core: the new keys must not capture old calls); its batches draw a program
+    uniformly, then one of its calls, and ``guard`` (the trainable keys) adds a margin
+    against capture (:func:`step_losses`); guarded keys are also held within the largest
+    norm of the other keys. ``callback(iteration,
     {program: error})`` is called at every check.
     """
     rng = np.random.default_rng(seed)
@@ -213,13 +226,22 @@ def fit(model: NPI, data: CallSet, *, iterations: int = 20000, batch_size: int =
         loss, _ = step_losses(model, b)
         total = (loss * b["valid"]).sum() / b["valid"].sum()
         if replay is not None:
-            rb = replay.batch(rng.choice(len(replay.prog), size=batch_size // 2))
-            rloss, _ = step_losses(model, rb)
+            rprogs = sorted(replay.by_program)
+            rb = replay.batch(np.array([rng.choice(replay.by_program[rprogs[k]]) for k in
+                                        rng.choice(len(rprogs), size=batch_size // 2)]))
+            rloss, _ = step_losses(model, rb, guard)
             total = total + (rloss * rb["valid"]).sum() / rb["valid"].sum()
         opt.zero_grad()
         total.backward()
         nn.utils.clip_grad_norm_(params, 1.0)
         opt.step()
+        if guard:  # a trained key may not outgrow the learned ones and win by its size
+            with torch.no_grad():
+                keys = model.m_key
+                others = [j for j in range(len(keys)) if j not in guard]
+                cap = keys[others].norm(dim=1).max()
+                norms = keys[guard].norm(dim=1, keepdim=True)
+                keys[guard] = keys[guard] * torch.clamp(cap / norms, max=1.0)
         log.iterations = it
         out_of_time = max_seconds is not None and time.perf_counter() - start > max_seconds
         if it % eval_every == 0 or it == iterations or out_of_time:
