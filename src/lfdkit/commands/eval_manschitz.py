@@ -6,7 +6,7 @@ import json
 
 import typer
 
-from lfdkit.commands.evaluate import evaluate_app
+from lfdkit.commands.evaluate import evaluate_app, table_console
 
 
 @evaluate_app.command("manschitz")
@@ -37,7 +37,7 @@ def manschitz(trials: int = typer.Option(20, "--trials", help="New layouts per t
                       f"{r['node_label_accuracy']:.2f}", f"{r['node_boundary_f1']:.2f}",
                       f"{r['frame_accuracy']:.2f}", f"{r['successes']}/{r['trials']}",
                       f"{100 * r['ci95'][0]:.0f}-{100 * r['ci95'][1]:.0f}%")
-    Console().print(table)
+    table_console().print(table)
     con.print("label acc / boundary F1: the position primitives against the teacher's segments; "
               "node acc / node F1: the skill's nodes (position x hand) against them")
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from lfdkit.commands.evaluate import evaluate_app
+from lfdkit.commands.evaluate import evaluate_app, table_console
 
 
 @evaluate_app.command("niekum")
@@ -67,7 +67,7 @@ def niekum(trials_per_group: int = typer.Option(20, "--trials-per-group",
             wins = [r["assists"] for g in GROUPS for r in per[g]["results"] if r["success"]]
             row.append(f"{sum(wins) / len(wins):.2f}" if wins else "-")
         table.add_row(*row)
-    Console().print(table)
+    table_console().print(table)
     for r in res["corrections"]:
         con.print(f"  correction layout {r['seed']}: robot {r['robot']}, "
                   f"{'added' if r['added'] else 'not added'}")

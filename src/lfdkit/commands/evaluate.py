@@ -17,5 +17,15 @@ import typer
 evaluate_app = typer.Typer(help="Reproduce the papers' experiments.", no_args_is_help=True)
 
 
+def table_console():
+    """A rich Console for result tables: the terminal's width, or 160 columns when stdout is a
+    file or a pipe (rich's default of 80 cuts the columns of a logged table to stubs)."""
+    import sys
+
+    from rich.console import Console
+
+    return Console() if sys.stdout.isatty() else Console(width=160)
+
+
 def register(app: typer.Typer) -> None:
     app.add_typer(evaluate_app, name="evaluate")
