@@ -34,12 +34,11 @@ def niekum(trials_per_group: int = typer.Option(20, "--trials-per-group",
     from lfdkit.eval.niekum import GROUPS, run_niekum
 
     con = Console(stderr=True)
-    res = run_niekum(n_demos=demos, trials_per_group=trials_per_group,
+    res, skills = run_niekum(n_demos=demos, trials_per_group=trials_per_group,
                      corrections=corrections, assists=assists, segmenter=segmenter,
                      workers=workers, seed=seed,
                      methods=[m.strip() for m in methods.split(",") if m.strip()],
                      progress=None if as_json else (lambda m: con.print(f"  {m}")))
-    skills = res.pop("_skills")
     if out is not None:
         from lfdkit.viz.graph import draw_fsa
 

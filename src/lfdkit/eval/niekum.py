@@ -27,14 +27,13 @@ from __future__ import annotations
 import time
 from collections import Counter
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 import numpy as np
 
 from lfdkit.data.demonstration import Demonstration
 from lfdkit.errors import LfdkitError
-from lfdkit.eval.replay import wilson_interval
+from lfdkit.eval.replay import map_trials, wilson_interval
 from lfdkit.structure.skill import Skill
 
 __all__ = ["GROUPS", "METHOD_NAMES", "AssistedWorld", "replay_trial", "evaluate_groups",
@@ -225,21 +224,7 @@ def evaluate_groups(skill: Skill, trials_per_group: int, *, groups: Sequence[str
     per group the successes, 95% CI, failure reasons, mean assists per success, and trials."""
     jobs = [(skill, g, seed + i, assists, max_seconds) for g in groups
             for i in range(trials_per_group)]
-    results: list[dict[str, Any]] = []
-    if workers > 1:
-        import multiprocessing as mp
-
-        with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
-            for r in pool.map(_trial, jobs):
-                results.append(r)
-                if progress is not None:
-                    progress(r)
-    else:
-        for job in jobs:
-            r = _trial(job)
-            results.append(r)
-            if progress is not None:
-                progress(r)
+    results = map_trials(_trial, jobs, workers=workers, progress=progress)
     out: dict[str, Any] = {}
     for g in groups:
         rs = [r for r in results if r["family"] == g]
@@ -256,8 +241,10 @@ def evaluate_groups(skill: Skill, trials_per_group: int, *, groups: Sequence[str
 def run_niekum(*, n_demos: int = 8, trials_per_group: int = 20, corrections: int = 2,
                assists: bool = False, segmenter: str = "bparhmm", workers: int = 1,
                seed: int = 0, methods: Sequence[str] = METHOD_NAMES,
-               progress: Callable[[str], None] | None = None) -> dict[str, Any]:
-    """The Fig. 7 experiment (module docstring); the summary as a JSON-able dict."""
+               progress: Callable[[str], None] | None = None
+               ) -> tuple[dict[str, Any], dict[str, Skill]]:
+    """The Fig. 7 experiment (module docstring): the summary as a JSON-able dict, and the
+    skills by method name."""
     from lfdkit.execute.corrections import correction_rounds
     from lfdkit.sim import Command, make_task
     from lfdkit.sim.teacher import correct
@@ -318,5 +305,4 @@ def run_niekum(*, n_demos: int = 8, trials_per_group: int = 20, corrections: int
                 k: {"nodes": v.meta.get("nodes"), "splits": v.meta.get("splits"),
                     "labels": len(v.meta.get("segmentation", {}).get("labels", []))}
                 for k, v in skills.items()},
-            "table": table, "seconds": {k: round(v, 1) for k, v in timing.items()},
-            "_skills": skills}
+            "table": table, "seconds": {k: round(v, 1) for k, v in timing.items()}}, skills

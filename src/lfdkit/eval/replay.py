@@ -70,6 +70,27 @@ def _trial(args: tuple[Skill, int, float | None]) -> dict[str, Any]:
             "seconds": round(time.perf_counter() - t0, 3)}
 
 
+def map_trials(fn: Callable[[Any], dict[str, Any]], jobs: list[Any], *, workers: int = 1,
+               progress: Callable[[dict[str, Any]], None] | None = None
+               ) -> list[dict[str, Any]]:
+    """``[fn(job) for job in jobs]``, in ``workers`` spawned processes when more than one (same
+    results, same order); ``progress`` is called with each result as it arrives."""
+    results: list[dict[str, Any]] = []
+
+    def collect(outs: Any) -> None:
+        for res in outs:
+            results.append(res)
+            if progress:
+                progress(res)
+
+    if workers <= 1:
+        collect(map(fn, jobs))
+    else:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+            collect(pool.map(fn, jobs))
+    return results
+
+
 def evaluate_skill(skill: Skill, trials: int, seed: int = 1000, *, workers: int = 1,
                    max_seconds: float | None = None,
                    progress: Callable[[dict[str, Any]], None] | None = None) -> dict[str, Any]:
@@ -77,19 +98,8 @@ def evaluate_skill(skill: Skill, trials: int, seed: int = 1000, *, workers: int 
     if trials < 1:
         raise LfdkitError(f"--trials must be at least 1, got {trials}")
     seeds = trial_seeds(skill, trials, seed)
-    jobs = [(skill, s, max_seconds) for s in seeds]
-    results: list[dict[str, Any]] = []
-    if workers <= 1:
-        for job in jobs:
-            results.append(_trial(job))
-            if progress:
-                progress(results[-1])
-    else:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-            for res in pool.map(_trial, jobs):
-                results.append(res)
-                if progress:
-                    progress(res)
+    results = map_trials(_trial, [(skill, s, max_seconds) for s in seeds], workers=workers,
+                         progress=progress)
     k = sum(r["success"] for r in results)
     lo, hi = wilson_interval(k, len(results))
     return {"task": skill.task, "trials": len(results), "successes": k,

@@ -114,8 +114,3 @@ def learn_niekum(demos: Sequence[Demonstration], method: str = "fsa", *,
     return learn_fsa(demos, segmentation.segments, method=method, task=tasks.pop(), arms=arms,
                      objects=objects, classifier=classifier, random_state=random_state,
                      meta=meta)
-
-
-def policy_kind(method: str) -> str:
-    """The :class:`Skill` kind of a method."""
-    return "asm" if method == "asm" else "fsa"
