@@ -84,6 +84,25 @@ def _learn_niekum(demos, method: str, out: Path, *, segmenter: str, iters: int |
                f"{skill.meta['exemplars']} exemplars; wrote {out}")
 
 
+def _write_video(rollout, video: Path) -> None:
+    """Render a recorded rollout offscreen to ``video`` (.mp4, .gif or .png)."""
+    from lfdkit.sim.render import choose_backend
+
+    choose_backend()
+    from lfdkit.sim.render import render_demo, write_frames
+
+    write_frames(render_demo(rollout.demo, every=4), video)
+
+
+def _echo_summary(what: str, summary: dict) -> None:
+    """``what: k/n succeeded (rate, 95% CI)`` and one line per failure reason."""
+    lo, hi = summary["ci95"]
+    typer.echo(f"{what}: {summary['successes']}/{summary['trials']} succeeded "
+               f"({100 * summary['success_rate']:.0f}%, 95% CI {100 * lo:.0f}-{100 * hi:.0f}%)")
+    for reason, n in sorted(summary["failures"].items()):
+        typer.echo(f"  {reason}: {n}")
+
+
 def _replay_niekum(skill, trials: int, seed: int, workers: int, family: str,
                    assists: bool, max_seconds: float | None, as_json: bool,
                    video: Path | None) -> None:
@@ -101,23 +120,13 @@ def _replay_niekum(skill, trials: int, seed: int, workers: int, family: str,
                "success_rate": res["successes"] / res["trials"], "ci95": res["ci95"],
                "failures": res["failures"], "assists_per_success": res["assists_per_success"]}
     if video is not None:
-        from lfdkit.sim.render import choose_backend
-
-        choose_backend()
-        from lfdkit.sim.render import render_demo, write_frames
-
-        r = replay_trial(skill, family, seed, assists=assists, max_seconds=max_seconds,
-                         record=True)["rollout"]
-        write_frames(render_demo(r.demo, every=4), video)
+        _write_video(replay_trial(skill, family, seed, assists=assists,
+                                  max_seconds=max_seconds, record=True)["rollout"], video)
         summary["video"] = str(video)
     if as_json:
         typer.echo(json.dumps(summary))
         return
-    lo, hi = summary["ci95"]
-    typer.echo(f"{skill.task} ({family}): {summary['successes']}/{summary['trials']} succeeded "
-               f"({100 * summary['success_rate']:.0f}%, 95% CI {100 * lo:.0f}-{100 * hi:.0f}%)")
-    for reason, n in sorted(summary["failures"].items()):
-        typer.echo(f"  {reason}: {n}")
+    _echo_summary(f"{skill.task} ({family})", summary)
     for r in res["results"]:
         typer.echo(f"  seed {r['seed']}: {'success' if r['success'] else r['reason']}"
                    + (f", {r['assists']} assists" if assists else ""))
@@ -151,23 +160,14 @@ def replay(skill_dir: Path = typer.Argument(..., help="Skill directory."),
         summary = evaluate_skill(skill, trials, seed, workers=workers, max_seconds=max_seconds,
                                  progress=lambda r: bar.advance(job))
     if video is not None:
-        from lfdkit.sim.render import choose_backend
-
-        choose_backend()
-        from lfdkit.sim.render import render_demo, write_frames
-
-        r = replay_once(skill, summary["seeds"][0], max_seconds=max_seconds, record=True)
-        write_frames(render_demo(r.demo, every=4), video)
+        _write_video(replay_once(skill, summary["seeds"][0], max_seconds=max_seconds,
+                                 record=True), video)
         summary["video"] = str(video)
     if as_json:
         keys = ("task", "trials", "successes", "success_rate", "ci95", "failures")
         typer.echo(json.dumps({k: summary[k] for k in keys}))
         return
-    lo, hi = summary["ci95"]
-    typer.echo(f"{summary['task']}: {summary['successes']}/{summary['trials']} succeeded "
-               f"({100 * summary['success_rate']:.0f}%, 95% CI {100 * lo:.0f}-{100 * hi:.0f}%)")
-    for reason, n in sorted(summary["failures"].items()):
-        typer.echo(f"  {reason}: {n}")
+    _echo_summary(summary["task"], summary)
 
 
 def graph(skill_dir: Path = typer.Argument(..., help="Skill directory."),
