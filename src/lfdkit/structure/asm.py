@@ -131,12 +131,6 @@ class ASM:
             raise StructureError("format", "not an ASM structure (format != 'asm')")
         obj = cls()
         obj.sequences_ = _exemplars(d.get("exemplars"))
-        width = len(obj.sequences_[0][0].first_obs)
-        for i, s in enumerate(obj.sequences_):
-            for k, e in enumerate(s):
-                if len(e.first_obs) != width:
-                    raise StructureError(f"exemplars[{i}][{k}].first_obs",
-                                         f"has {len(e.first_obs)} features, expected {width}")
         obj.arms_, obj.objects_ = _names(d, "arms"), _names(d, "objects")
         obj._index()
         obj._check_layout()

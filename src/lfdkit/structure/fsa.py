@@ -416,11 +416,6 @@ class FSA:
         obj = cls(**_params(d.get("params")))
         obj.sequences_ = _exemplars(d.get("exemplars"))
         width = len(obj.sequences_[0][0].first_obs)
-        for i, s in enumerate(obj.sequences_):
-            for k, e in enumerate(s):
-                if len(e.first_obs) != width:
-                    raise StructureError(f"exemplars[{i}][{k}].first_obs",
-                                         f"has {len(e.first_obs)} features, expected {width}")
         obj._layout(_names(d, "arms"), _names(d, "objects"), width)
         nodes = d.get("nodes")
         if not isinstance(nodes, list) or not nodes:
@@ -524,6 +519,7 @@ def _names(d: Mapping[str, Any], key: str) -> list[str] | None:
 
 
 def _exemplars(seqs: Any) -> list[list[Exemplar]]:
+    """Exemplar sequences from their dicts, all with observation features of one width."""
     if not isinstance(seqs, list) or not seqs:
         raise StructureError("exemplars", "expected a non-empty list of lists")
     out = []
@@ -531,6 +527,12 @@ def _exemplars(seqs: Any) -> list[list[Exemplar]]:
         if not isinstance(s, list) or not s:
             raise StructureError(f"exemplars[{i}]", "expected a non-empty list")
         out.append([Exemplar.from_dict(e, f"exemplars[{i}][{k}]") for k, e in enumerate(s)])
+    width = len(out[0][0].first_obs)
+    for i, s in enumerate(out):
+        for k, e in enumerate(s):
+            if len(e.first_obs) != width:
+                raise StructureError(f"exemplars[{i}][{k}].first_obs",
+                                     f"has {len(e.first_obs)} features, expected {width}")
     return out
 
 
