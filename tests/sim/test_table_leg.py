@@ -3,22 +3,13 @@
 import mujoco
 import numpy as np
 import pytest
+from _checks import check_cover
 
 from lfdkit.errors import LfdkitError
 from lfdkit.sim import Command, CommandError, _pose, make_task, teach
 from lfdkit.sim.tasks import table_leg as TL
 from lfdkit.sim.tasks.base import yaw_down
 from lfdkit.sim.teacher import Teacher, correct
-
-
-def _check_cover(demo):
-    segs = sorted(demo.truth, key=lambda s: s.start)
-    assert segs[0].start == 0 and segs[-1].end == len(demo)
-    for s0, s1 in zip(segs[:-1], segs[1:], strict=True):
-        assert s0.end == s1.start, (s0, s1)
-    frames = set(demo.frame_names())
-    assert all(s.frame in frames for s in segs)
-    assert all(s.control is not None and len(s.control) == 3 for s in segs)
 
 
 def _check_arms(demo, first="right"):
@@ -169,7 +160,7 @@ def test_teacher_demo_succeeds_with_arm_switches_and_gapless_ground_truth():
     demo, ok = teach(task, seed=3)
     assert ok and task.success() and task.depth >= TL.TIGHT_DEPTH - 0.001
     demo.validate()
-    _check_cover(demo)
+    check_cover(demo)
     _check_arms(demo)
     assert demo.meta["source"] == "teacher" and demo.meta["layout"]["family"] == "straight"
     labels = [s.label for s in demo.truth]
@@ -206,7 +197,7 @@ def test_correction_after_a_missed_grasp_regrasps_and_succeeds():
     demo, ok = correct(task, seed=4)
     assert ok and task.success()
     demo.validate()
-    _check_cover(demo)
+    check_cover(demo)
     assert demo.meta["source"] == "correction"
     assert demo.events[0].kind == "correction_start" and demo.events[0].time == 0.0
     labels = [s.label for s in demo.truth]
@@ -225,7 +216,7 @@ def test_correction_takes_over_mid_task_with_the_left_arm_holding_the_top():
     assert task.engaged == 0 and task.grasping("leg", "left") and not task.success()
     demo, ok = correct(task, seed=3)
     assert ok
-    _check_cover(demo)
+    check_cover(demo)
     _check_arms(demo)
     labels = [s.label for s in demo.truth]
     assert labels[:2] == ["release leg", "back off"] and "approach leg" not in labels
@@ -261,7 +252,7 @@ def test_teacher_demonstrates_far_and_difficult_layouts(family):
         task = make_task("table_leg", family=family)
         demo, ok = teach(task, seed)
         assert ok, (family, seed)
-        _check_cover(demo)
+        check_cover(demo)
         _check_arms(demo)
         labels = [s.label for s in demo.truth]
         if family == "far":

@@ -4,6 +4,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 import pytest
+from _checks import check_cover
 
 from lfdkit.data import Frame
 from lfdkit.sim import TASKS, Command, Observation, UnknownTaskError, make_task, teach
@@ -53,23 +54,13 @@ def test_unknown_task_is_a_clear_error():
         make_task("nope")
 
 
-def _check_cover(demo):
-    segs = sorted(demo.truth, key=lambda s: s.start)
-    assert segs[0].start == 0 and segs[-1].end == len(demo)
-    for s0, s1 in zip(segs[:-1], segs[1:], strict=True):
-        assert s0.end == s1.start, (s0, s1)
-    frames = set(demo.frame_names())
-    assert all(s.frame in frames for s in segs)
-    assert all(s.control is not None and len(s.control) == 3 for s in segs)
-
-
 @pytest.mark.parametrize("name", FAST)
 def test_teacher_demo_succeeds_with_gapless_ground_truth(name):
     task = make_task(name)
     demo, ok = teach(task, seed=2)
     assert ok and task.success()
     demo.validate()
-    _check_cover(demo)
+    check_cover(demo)
     assert demo.meta["source"] == "teacher" and demo.meta["task"] == name
     np.testing.assert_allclose(np.diff(demo.t), 0.01)
     assert len({s.label for s in demo.truth}) >= 1
@@ -86,7 +77,7 @@ def test_teacher_records_at_a_lower_rate():
     demo, ok = teach("reach", 4, record_hz=50.0)
     assert ok
     np.testing.assert_allclose(np.diff(demo.t), 0.02)
-    _check_cover(demo)
+    check_cover(demo)
 
 
 def test_box_stack_has_no_weld_and_a_released_box_falls():
