@@ -309,11 +309,8 @@ def _screw(task: TableLeg, t: Teacher) -> None:
         y0 = quat_yaw(t.pose[3:])
         sweep = CYCLE * rng.uniform(0.95, 1.05)
         xy = _top(task)[:2]             # hold the leg's axis where it is while turning
-        for k in range(1, 11):
-            t.move("screw", np.r_[xy, _top(task)[2] - 0.02], yaw_down(y0 - sweep * k / 10),
-                   frame="hole", pause=False, stop=False, bend=False, duration=0.12)
-            if task.tight:
-                break
+        t.turn("screw", lambda xy=xy: np.r_[xy, _top(task)[2] - 0.02], y0, -sweep,
+               until=lambda: task.tight, frame="hole")
         t.wait(0.2)
         if task.tight:
             break

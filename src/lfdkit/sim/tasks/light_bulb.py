@@ -129,15 +129,10 @@ class LightBulb(Task):
         for _ in range(6):          # until loose (at most six cycles)
             teacher.grip("grasp bulb", 0.0, frame="bulb", force=20.0, duration=0.45)
             sweep = CYCLE * rng.uniform(0.95, 1.05)
-            turns = 10
-            for k in range(1, turns + 1):
-                z = self.frame_pose("bulb")[2] + 0.005
-                teacher.move("unscrew bulb", np.r_[grasp[:2], z],
-                             yaw_down(start_yaw + sweep * k / turns), frame="thread",
-                             control=pull, force=np.array([0.0, 0.0, 2.0]), speed=0.7,
-                             pause=False, stop=False, bend=False, duration=0.12)
-                if self.loose:
-                    break
+            teacher.turn("unscrew bulb",
+                         lambda: np.r_[grasp[:2], self.frame_pose("bulb")[2] + 0.005],
+                         start_yaw, sweep, until=lambda: self.loose, frame="thread",
+                         control=pull, force=np.array([0.0, 0.0, 2.0]), speed=0.7)
             teacher.wait(0.2)
             if self.loose:
                 break
