@@ -174,25 +174,25 @@ class PerArmSegmenter(Segmenter):
             p["random_state"] = int(seed.generate_state(1)[0])
         return get_segmenter(self.method, **p)
 
-    def _chunk_segments(self, chunks: list[tuple[Demonstration, int, int, str]],
-                        labels: list[list[Segment]], n: int) -> list[Segment]:
-        dt_min = 1
+    def _chunk_segments(self, demo: Demonstration, chunks: list[tuple[str, int, int]],
+                        labels: list[list[Segment]]) -> list[Segment]:
+        """The inner segmenters' segments of each chunk (at every ``every``-th sample), mapped
+        back onto ``demo``'s samples, labelled ``"<arm>:<mode>"``, short ones merged."""
+        min_len = 1
+        if len(demo) > 1:
+            min_len = max(1, round(self.min_seconds / float(np.median(np.diff(demo.t)))))
         out: list[Segment] = []
-        for (demo, start, end, arm), segs in zip(chunks, labels, strict=True):
-            if demo.t.size > 1:
-                dt_min = max(1, round(self.min_seconds / float(np.median(np.diff(demo.t)))))
+        for (arm, start, end), segs in zip(chunks, labels, strict=True):
             mapped = []
             for s in segs:
-                a = start + s.start * self.every
-                b = start + (end - start if s.end * self.every >= end - start
-                             else s.end * self.every)
+                a, b = start + s.start * self.every, min(end, start + s.end * self.every)
                 if b > a:
                     mapped.append(Segment(a, b, f"{arm}:{s.label}", arm=arm))
             if mapped:
                 mapped[0] = Segment(**{**mapped[0].__dict__, "start": start})
                 mapped[-1] = Segment(**{**mapped[-1].__dict__, "end": end})
-            out.extend(_merge_short(mapped, dt_min))
-        if out and out[-1].end != n:
+            out.extend(_merge_short(mapped, min_len))
+        if out and out[-1].end != len(demo):
             raise LfdkitError("internal: per-arm segments do not cover the demo")
         return out
 
@@ -229,9 +229,8 @@ class PerArmSegmenter(Segmenter):
                 chunk_labels[(i, s)] = list(segs)
         segments = []
         for i, (d, chunks) in enumerate(zip(demos, plan, strict=True)):
-            ch = [(d, s, e, arm) for arm, s, e in chunks]
-            segments.append(self._chunk_segments(ch, [chunk_labels[(i, s)] for _, s, _ in
-                                                      chunks], len(d)))
+            segments.append(self._chunk_segments(
+                d, chunks, [chunk_labels[(i, s)] for _, s, _ in chunks]))
         seg = Segmentation(self.name, [d.name or f"demo_{i}" for i, d in enumerate(demos)],
                            segments,
                            {"arms": self.arms_, "method": self.method})
@@ -273,7 +272,7 @@ class PerArmSegmenter(Segmenter):
                                   "training")
             labels.append(self.segmenters_[arm].segment(downsample(demo.slice(s, e),
                                                                    self.every)))
-        segs = self._chunk_segments([(demo, s, e, a) for a, s, e in chunks], labels, len(demo))
+        segs = self._chunk_segments(demo, chunks, labels)
         fr = seg.info.get("frames", {})
         return [Segment(**{**x.__dict__, "frame": fr.get(str(x.label), "none")}) for x in segs]
 
