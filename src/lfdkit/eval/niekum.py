@@ -75,8 +75,8 @@ class AssistedWorld:
     """The task as the replay sees it, plus the operator's assists and a failure hint.
 
     Forwards ``dt``, ``observe``, ``step``, ``success``, ``frame_pose``; watches every step (for
-    "the right gripper held the leg") and, with ``assists``, acts at the end of every node
-    (:meth:`node_ended`, module docstring).
+    "the right gripper held the leg", and the teacher's :meth:`should_halt`) and, with
+    ``assists``, nudges the leg or the tabletop (module docstring).
     """
 
     def __init__(self, task: Any, *, assists: bool = False) -> None:
@@ -176,13 +176,7 @@ class AssistedWorld:
         t = self.task
         if getattr(t, "engaged", None) is not None or not t.grasping("leg", "right"):
             return
-        from lfdkit.sim import _pose
-        from lfdkit.sim.tasks.table_leg import TIP
-
-        leg = t.frame_pose("leg")
-        tip = leg[:3] - TIP * _pose.quat_to_mat(leg[3:])[:, 2]
-        hole = t.frame_pose("hole")[:3]
-        delta = tip - hole
+        delta = t.screw_tip() - t.frame_pose("hole")[:3]
         if not -0.015 <= delta[2] <= 0.02:
             return
         delta[2] = 0.0

@@ -219,8 +219,7 @@ def _insert(task: TableLeg, t: Teacher) -> None:
         leg = task.frame_pose("leg")
         q_up = _align_z(leg[3:], axis)
         if attempt:                       # aim off by the error measured on the last try
-            tip = leg[:3] - TIP * _pose.quat_to_mat(leg[3:])[:, 2]
-            err = hole[:3] - tip
+            err = hole[:3] - task.screw_tip()
             err -= axis * float(err @ axis)
             hole[:3] += err
         pre = np.r_[hole[:3] + axis * (TIP + 0.03 + rng.uniform(0.0, 0.01)), q_up]

@@ -311,8 +311,7 @@ class TableLeg(Task):
             return
         Rl = d.xmat[self._leg_b].reshape(3, 3)
         Rt = d.xmat[self._top_b].reshape(3, 3)
-        tip = d.xpos[self._leg_b] - TIP * Rl[:, 2]
-        loc = Rt.T @ (tip - d.xpos[self._top_b])
+        loc = Rt.T @ (self.screw_tip() - d.xpos[self._top_b])
         if loc[2] > BOTTOM + ENGAGE_Z or float(Rl[:, 2] @ Rt[:, 2]) < self._cos_tilt:
             return
         dist = np.hypot(HOLES[:, 0] - loc[0], HOLES[:, 1] - loc[1])
@@ -363,6 +362,11 @@ class TableLeg(Task):
     @property
     def tight(self) -> bool:
         return self.turned >= TIGHT_TURN - 0.05
+
+    def screw_tip(self) -> np.ndarray:
+        """World position ``(3,)`` of the tip of the leg's screw."""
+        d = self._d
+        return d.xpos[self._leg_b] - TIP * d.xmat[self._leg_b].reshape(3, 3)[:, 2]
 
     def tilt(self) -> float:
         """Angle between the leg's axis and the world's vertical, rad."""
