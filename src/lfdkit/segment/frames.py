@@ -33,6 +33,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from lfdkit.data import transforms as tf
 from lfdkit.data.demonstration import Demonstration
 from lfdkit.data.segment import Segment
 from lfdkit.data.taskspace import project
@@ -148,8 +149,6 @@ def assign_frames(demos: Sequence[Demonstration], segmentation: Segmentation, *,
 def _attached(demo: Demonstration, ts, arm: str, frames: Sequence[str], s: Segment,
               tol: float, motion: float) -> set[str]:
     """The frames that move with the end effector during segment ``s`` (module docstring)."""
-    from lfdkit.data import transforms as tf
-
     ee = demo.ee_pose(arm)[s.start:s.end]
     if len(ee) < 2:
         return set()
