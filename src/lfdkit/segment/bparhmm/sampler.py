@@ -320,9 +320,13 @@ class _Chain:
                 self._remove_feature(k)
                 cur = new
         # 3. blocked state sequence
-        act = np.flatnonzero(self.F[i])
+        self._draw_z(i, rng)
+
+    def _draw_z(self, i: int, rng: np.random.Generator) -> None:
+        """Demo ``i``'s state sequence drawn by forward filtering, backward sampling over its
+        active modes."""
         Li = self._Li(i)
-        self.z[i] = kernels.ffbs(Li, self.eta[i], act, rng.random(len(Li)))
+        self.z[i] = kernels.ffbs(Li, self.eta[i], np.flatnonzero(self.F[i]), rng.random(len(Li)))
 
     def _update_theta(self) -> None:
         d, K = self.data.d, self.A.shape[0]

@@ -329,8 +329,7 @@ def explicit_merge_split(ch) -> int:
                 ch.z[i][ch.z[i] == b] = a
             ch._remove_feature(b)
             for i in aff:
-                Li = ch._Li(i)
-                ch.z[i] = kernels.ffbs(Li, ch.eta[i], np.flatnonzero(ch.F[i]), rng.random(len(Li)))
+                ch._draw_z(i, rng)
             return 1
         return 0
     # split
@@ -372,7 +371,6 @@ def explicit_merge_split(ch) -> int:
         ch.eta = eta_new
         ch._push_L(col)
         for i in aff:
-            Li = ch._Li(i)
-            ch.z[i] = kernels.ffbs(Li, ch.eta[i], np.flatnonzero(ch.F[i]), rng.random(len(Li)))
+            ch._draw_z(i, rng)
         return 1
     return 0
