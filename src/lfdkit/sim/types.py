@@ -7,6 +7,7 @@ anything in the simulation changes; a bad command raises :class:`CommandError`.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Collection, Iterable
 from dataclasses import dataclass, field
 
@@ -16,6 +17,10 @@ from lfdkit.data.segment import CONTROL_MODES
 from lfdkit.errors import LfdkitError
 
 __all__ = ["Command", "CommandError", "Observation", "check_command"]
+
+
+_SELECTIONS: dict[tuple[str, ...], np.ndarray] = {}
+"""Selection diagonals by control tuple (a command's ``selection`` is built at every step)."""
 
 
 class CommandError(LfdkitError, ValueError):
@@ -55,14 +60,19 @@ class Command:
     @property
     def selection(self) -> np.ndarray:
         """``(6,)`` diagonal of S: 1.0 on position-controlled axes, 0.0 on force axes."""
-        c = tuple(self.control) + ("position",) * (6 - len(self.control))
-        return np.array([1.0 if m == "position" else 0.0 for m in c])
+        c = tuple(self.control)
+        if c not in _SELECTIONS:
+            full = c + ("position",) * (6 - len(c))
+            _SELECTIONS[c] = np.array([1.0 if m == "position" else 0.0 for m in full])
+        return _SELECTIONS[c].copy()
 
 
 def _vec(value: object, sizes: tuple[int, ...], what: str) -> np.ndarray:
+    # The common case, fast: a finite sum means finite entries (an overflowing sum of finite
+    # entries takes the slow path, which checks every entry).
     if isinstance(value, np.ndarray) and value.dtype == np.float64 and value.ndim == 1 \
-            and value.shape[0] in sizes and np.isfinite(value).all():
-        return value                                   # the common case, fast
+            and value.shape[0] in sizes and math.isfinite(value.sum()):
+        return value
     try:
         a = np.asarray(value, dtype=float).reshape(-1)
     except (TypeError, ValueError):
@@ -79,9 +89,9 @@ def check_command(cmd: Command, frames: Iterable[str], arms: Iterable[str]) -> N
     """Raise :class:`CommandError` when ``cmd`` cannot be executed; change nothing."""
     if not isinstance(cmd, Command):
         raise CommandError(f"expected a Command, got {type(cmd).__name__}")
-    if not isinstance(arms, Collection):
+    if not isinstance(arms, (dict, list, tuple)) and not isinstance(arms, Collection):
         arms = list(arms)
-    if not isinstance(frames, Collection):
+    if not isinstance(frames, (dict, list, tuple)) and not isinstance(frames, Collection):
         frames = list(frames)
     if cmd.arm not in arms:
         raise CommandError(f"unknown arm {cmd.arm!r}; this task has {list(arms)}")
@@ -89,8 +99,7 @@ def check_command(cmd: Command, frames: Iterable[str], arms: Iterable[str]) -> N
         raise CommandError(f"unknown frame {cmd.frame!r}; this task has {list(frames)}")
     if cmd.pose is not None:
         p = _vec(cmd.pose, (7,), "pose")
-        n = np.linalg.norm(p[3:])
-        if n < 1e-6:
+        if math.hypot(*p[3:].tolist()) < 1e-6:
             raise CommandError(f"command pose has a zero quaternion: {p.tolist()}")
     if cmd.velocity is not None:
         _vec(cmd.velocity, (6,), "velocity")

@@ -17,6 +17,7 @@ demonstration, see :mod:`lfdkit.sim.teacher`).
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import mujoco
@@ -26,7 +27,7 @@ from lfdkit.data import transforms as tf
 from lfdkit.data.frames import Frame
 from lfdkit.errors import LfdkitError
 from lfdkit.sim import _pose
-from lfdkit.sim.control import Gains, OperationalSpaceController
+from lfdkit.sim.control import ArmGroup, Gains, OperationalSpaceController, Target
 from lfdkit.sim.robot import FINGER_RANGE, HOME, robot_names, scene_spec
 from lfdkit.sim.types import Command, Observation, check_command
 
@@ -174,6 +175,7 @@ class Task:
         m, d = self.model, self.data
         self._names = {a: robot_names(a) for a in self.arms}
         self._ctrl = {a: OperationalSpaceController(m, n, Gains()) for a, n in self._names.items()}
+        self._arms = ArmGroup(list(self._ctrl.values()))
         self._grip = {a: np.array([m.actuator(x).id for x in n.grip_actuators])
                       for a, n in self._names.items()}
         self._finger_q = {a: np.array([m.jnt_qposadr[m.joint(x).id] for x in n.fingers])
@@ -199,6 +201,7 @@ class Task:
                                    vel=np.zeros(6), rot=np.eye(3), sel=np.ones(6),
                                    force=np.zeros(6), grip=1.0, grip_force=20.0)
         self._wrench = {a: self._raw_wrench(a) for a in self.arms}
+        self._grip_set: dict[str, tuple[float, float]] = {}
         self._alpha = 1.0 - np.exp(-2.0 * np.pi * self.wrench_cutoff * self.dt)
         self._apply_gripper()
         for _ in range(round(0.3 / self.dt)):      # let objects settle on the table
@@ -241,8 +244,7 @@ class Task:
 
     def _world_wrench(self, arm: str) -> np.ndarray:
         R = self._d.site_xmat[self._ft[arm][2]].reshape(3, 3)
-        w = self._wrench[arm]
-        return np.concatenate([R @ w[:3], R @ w[3:]])
+        return (self._wrench[arm].reshape(2, 3) @ R.T).reshape(6)
 
     def observe(self) -> Observation:
         d = self._d
@@ -286,7 +288,8 @@ class Task:
         R = _EYE3 if fpose is None else _pose.quat_to_mat(fpose[3:])
         if command.pose is not None:
             p = np.asarray(command.pose, dtype=float)
-            w = np.concatenate([p[:3], p[3:] / np.linalg.norm(p[3:])])
+            w = p.copy()
+            w[3:] /= math.hypot(*p[3:].tolist())
             if fpose is not None:
                 w = _pose.compose(fpose, w)
             tgt["pos"], tgt["quat"] = w[:3], w[3:]
@@ -313,24 +316,26 @@ class Task:
         m, d = self.model, self._d
         for a in self.arms:
             t = self._target[a]
+            setting = (t["grip"], t["grip_force"])
+            if self._grip_set.get(a) == setting:   # unchanged since the last step
+                continue
             ids = self._grip[a]
             d.ctrl[ids] = t["grip"] * FINGER_RANGE
             m.actuator_forcerange[ids] = (-t["grip_force"], t["grip_force"])
+            self._grip_set[a] = setting
 
     def _advance(self) -> None:
         m, d = self.model, self._d
-        laws = []
         full_m = None
         if len(self._ctrl) > 1:                  # one mass matrix for every arm's plan
             full_m = self._full_m
             mujoco.mj_fullM(m, d, full_m)
-        for a, c in self._ctrl.items():
-            t = self._target[a]
-            laws.append((c.act, c.plan(d, t["pos"], t["quat"], t["vel"], t["rot"], t["sel"],
-                                       t["force"], full_m)))
+        targets = [Target(t["pos"], t["quat"], t["vel"], t["rot"], t["sel"], t["force"])
+                   for t in (self._target[a] for a in self._ctrl)]
+        law = self._arms.plan(d, targets, full_m)     # every arm's law at once
+        act = self._arms.act
         for _ in range(self.n_substeps):
-            for act, law in laws:
-                d.ctrl[act] = law.torque(d)
+            law.apply(d, act)
             mujoco.mj_step(m, d)
             self.after_step()
         for a, w in self._wrench.items():        # the low-pass filter runs at the control rate
