@@ -134,6 +134,28 @@ def test_light_bulb_needs_its_drawn_number_of_cycles():
     assert demo.frame("thread").cylindrical
 
 
+@pytest.mark.parametrize("pull", [2.0, 10.0])
+def test_light_bulb_thread_holds_until_loose(pull):
+    """A pull on a screwed-in bulb is carried by its thread (it rises by less than 5 mm);
+    once the thread lets go, the same pull lifts it out."""
+    import mujoco
+
+    task = make_task("light_bulb")
+    task.reset(0)
+    m, d = task.model, task.data
+    bulb = m.body("bulb").id
+    z0 = float(d.xpos[bulb][2])
+    for _ in range(500):                          # 1 s
+        d.xfrc_applied[bulb, 2] = pull
+        mujoco.mj_step(m, d)
+    assert float(d.xpos[bulb][2]) - z0 < 0.005
+    d.eq_active[m.equality("thread").id] = 0
+    for _ in range(250):
+        d.xfrc_applied[bulb, 2] = pull
+        mujoco.mj_step(m, d)
+    assert float(d.xpos[bulb][2]) - z0 > 0.05
+
+
 def test_box_flip_wrist_feels_the_obstacle_during_the_push():
     task = make_task("box_flip")
     demo, ok = teach(task, seed=3)

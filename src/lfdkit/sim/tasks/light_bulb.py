@@ -5,7 +5,9 @@ the grasp) to a massless-looking *carrier* inside the holder; the carrier has a 
 on the holder's axis coupled by a joint equality ``lift = pitch * turn``, so turning the bulb
 anticlockwise (seen from above) raises it. Once the carrier has turned ``loose_angle`` radians,
 drawn per seed so that one to three unscrew cycles of the wrist are needed, the weld is switched
-off and the bulb is free: the gripper then holds it by friction alone.
+off and the bulb is free: the gripper then holds it by friction alone. The hinge's friction makes
+the thread self-locking, as a real one is: a 10 N pull on a screwed-in bulb turns it by less than
+0.05 rad and lifts it by about 2 mm; only the wrist's turn unscrews it.
 
 Layout: holder and an open box at random places. Success: the bulb lies in the box, released.
 Frames: the world, ``bulb``, ``holder``, ``box`` and ``thread``, a cylindrical frame on the
@@ -61,7 +63,7 @@ class LightBulb(Task):
         carrier.add_joint(name="thread_lift", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1],
                           range=[-0.001, 0.05], damping=0.5, armature=0.01)
         carrier.add_joint(name="thread_turn", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1],
-                          range=[-0.05, 20.0], damping=0.02, frictionloss=0.01,
+                          range=[-0.05, 20.0], damping=0.02, frictionloss=0.05,
                           armature=0.001)
         carrier.add_geom(type=G.mjGEOM_SPHERE, size=[0.005, 0, 0], mass=0.01,
                          contype=0, conaffinity=0, rgba=[0, 0, 0, 0])
@@ -75,10 +77,14 @@ class LightBulb(Task):
                       pos=[0, 0, 0.03], mass=0.01, rgba=[0.95, 0.95, 0.8, 1])
         spec.add_equality(type=mujoco.mjtEq.mjEQ_JOINT, name="pitch", name1="thread_lift",
                           name2="thread_turn", objtype=mujoco.mjtObj.mjOBJ_JOINT,
+                          solref=[0.004, 1.0], solimp=[0.95, 0.99, 0.001, 0.5, 2.0],
                           data=[0, PITCH, 0, 0, 0] + [0] * 7)
+        # The weld's data spelled out (anchor at the carrier's origin, the bulb's pose there,
+        # torque scale 1): MjSpec's default puts the anchor 1 m off along y, and the lever
+        # let a 1 N pull lift a screwed-in bulb 10 cm off its thread.
         spec.add_equality(type=mujoco.mjtEq.mjEQ_WELD, name="thread", name1="bulb",
                           name2="carrier", objtype=mujoco.mjtObj.mjOBJ_BODY,
-                          solref=[0.004, 1.0])
+                          solref=[0.004, 1.0], data=[0.0] * 6 + [1.0, 0, 0, 0, 1.0, 0])
         b = spec.worldbody.add_body(name="box", pos=box)
         wall = [0.6, 0.45, 0.25, 1]
         b.add_geom(type=G.mjGEOM_BOX, size=[INNER + 0.01, INNER + 0.01, 0.005],
