@@ -185,14 +185,14 @@ class ArmGroup:
         full = self._M if full_inertia is None else full_inertia
         if full_inertia is None:
             mujoco.mj_fullM(model, data, full)
+        if len(targets) != n:
+            raise ValueError(f"{len(targets)} targets for {n} arms")
         pos, quat, vel, rot, sel, force = self._t
         for i, t in enumerate(targets):
             jac = self._jac[i]
             mujoco.mj_jacSite(model, data, jac[:3], jac[3:], int(self.sites[i]))
             pos[i], quat[i], vel[i], rot[i], sel[i], force[i] = (
                 t.pos, t.quat, t.vel, t.rot, t.selection, t.force)
-        if len(targets) != n:
-            raise ValueError(f"{len(targets)} targets for {n} arms")
         out_c, out_K, out_D = np.zeros(7 * n), np.zeros((7 * n, 7 * n)), np.zeros((7 * n, 7 * n))
         _KERNELS["law"](self._jac, full, self.dof_rows, data.site_xpos, data.site_xmat,
                         self.sites, data.qpos, self.qadr, self.bases, self.postures, self.gains,
