@@ -107,3 +107,62 @@ def test_gripper_changes_are_forced_breaks():
     seg = PerArmSegmenter(method="test-gripper-cuts", every=1, min_seconds=0.05,
                           random_state=0).fit_segment([d])
     assert first_closed in [s.start for s in seg.segments[0]]
+
+
+def _reach_parts(d):
+    """The right arm's reach to the cube (samples [0, n1)) and ``n1``."""
+    n1 = next(s for s in d.truth if s.label == "reach cube").end
+    return n1
+
+
+def test_a_rest_joins_the_motion_before_it_and_a_motion_stays():
+    from lfdkit.segment.arms import _merge_still
+
+    d = two_arm_demo(0)
+    n1 = _reach_parts(d)
+    path = (0.02, 0.05)
+    # The last 5 samples of a minimum-jerk reach barely move: the rest after the reach.
+    tail = [Segment(0, n1 - 5, "right:0", arm="right"), Segment(n1 - 5, n1, "right:1",
+                                                                arm="right")]
+    assert [(s.start, s.end, s.label) for s in _merge_still(d, tail, path, 0.2)] == \
+        [(0, n1, "right:0")]
+    # Split in the middle, both halves travel more than 2 cm: two motions.
+    half = [Segment(0, n1 // 2, "right:0", arm="right"),
+            Segment(n1 // 2, n1, "right:1", arm="right")]
+    assert _merge_still(d, half, path, 0.2) == half
+    # A rest that opens a chunk joins the motion after it (the left arm waits, then reaches).
+    switch = active_chunks(d)[1][1]
+    left = [Segment(n1, switch, "left:0", arm="left"),
+            Segment(switch, switch + 60, "left:1", arm="left")]
+    assert [(s.start, s.end, s.label) for s in _merge_still(d, left, path, 0.2)] == \
+        [(n1, switch + 60, "left:1")]
+    # The fingers closing while the hand rests is not a rest (a grasp).
+    grasp = [Segment(0, n1 - 5, "right:0", arm="right"),
+             Segment(n1 - 5, n1 + 10, "right:1", arm="right")]
+    assert _merge_still(d, grasp, path, 0.2) == grasp
+
+
+def test_segments_in_frames_of_one_object_join_others_stay():
+    from lfdkit.segment.arms import join_same_object
+
+    d = two_arm_demo(0)
+    n1 = _reach_parts(d)
+    segs = [Segment(0, n1 // 2, "right:0", arm="right"),
+            Segment(n1 // 2, n1, "right:1", arm="right")]
+
+    def joined(frames, starts=frozenset({0})):
+        return [(s.start, s.end, s.label) for s in join_same_object(d, segs, set(starts),
+                                                                   frames)]
+
+    assert joined({"right:0": "cube", "right:1": "cube"}) == [(0, n1, "right:0")]
+    for other in ("cup", "world", "none"):
+        assert joined({"right:0": other, "right:1": "cube"}) == \
+            [(0, n1 // 2, "right:0"), (n1 // 2, n1, "right:1")]
+    # A chunk boundary (arm switch, gripper change) between them keeps them apart.
+    assert len(joined({"right:0": "cube", "right:1": "cube"}, {0, n1 // 2})) == 2
+    # A declared frame on the cube (its parent is the cube) is the same object.
+    from lfdkit.data.frames import Frame
+
+    d.frames["cube_top"] = Frame("cube_top", "object", "cube", (0.0, 0.0, 0.02, 1.0, 0.0,
+                                                                 0.0, 0.0))
+    assert joined({"right:0": "cube_top", "right:1": "cube"}) == [(0, n1, "right:0")]

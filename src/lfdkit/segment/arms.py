@@ -10,6 +10,24 @@ and no segment spans an arm switch. A segment's label is ``"<arm>:<mode>"``. Eac
 then get a coordinate frame by :func:`lfdkit.segment.frames.assign_frames` (the frame in which
 the segments' end points cluster; ``"none"`` when none is tight).
 
+Two documented post-processing steps make the motion categories consistent across demos (the AR
+modes see *phases* of a motion, and whether a pause or the last phase is a mode of its own varies
+from demo to demo; on the simulated table leg the final 2-3 cm of the insertion descent were
+sometimes their own segment, sometimes part of the one before, and the replay of the split
+version jams the screw on the hole's rim):
+
+- *rests* (``rest_path``, ``rest_grip``): a segment during which the active arm's hand stays
+  within 2 cm and 0.05 rad of its pose at the segment's start and its fingers' opening within
+  0.2 of theirs is the rest after the motion before it, not a motion of its own, and joins that
+  segment (the first of a chunk joins the next one), as :mod:`lfdkit.segment.zvc` treats rests;
+- *one motion per object* (``join_same_object``, after frame assignment): consecutive segments
+  of one chunk (no arm switch, no gripper change between them) whose categories' frames lie on
+  the same object (a frame's parent body: ``hole`` and ``tabletop`` are both the tabletop; not
+  the world, the torso or ``"none"``) are one motion relative to that object - a primitive
+  whose goal is expressed in that object's frame - and are joined under the first one's label;
+  frames are then assigned again, repeated until nothing joins. Segments in different frames of
+  different objects, or of no object, stay apart.
+
 The arm active before the first switch is the arm of a switch at the demo's first instant if
 there is one, else ``meta["initial_arm"]``, else (two arms) the arm the first switch is *not*
 to, else the demo's only arm.
@@ -28,13 +46,15 @@ from typing import Any
 
 import numpy as np
 
+from lfdkit.data import transforms as tf
 from lfdkit.data.demonstration import Demonstration
 from lfdkit.data.segment import Segment
 from lfdkit.errors import LfdkitError
 from lfdkit.segment.base import Segmentation, Segmenter, get_segmenter, register_segmenter
 from lfdkit.segment.frames import assign_frames
 
-__all__ = ["PerArmSegmenter", "active_chunks", "downsample", "gripper_cuts"]
+__all__ = ["PerArmSegmenter", "active_chunks", "downsample", "gripper_cuts",
+           "join_same_object"]
 
 ARM_SWITCH = "arm_switch"
 
@@ -112,6 +132,77 @@ def downsample(demo: Demonstration, every: int) -> Demonstration:
                          meta=dict(demo.meta), name=demo.name)
 
 
+def _still(demo: Demonstration, s: Segment, path: tuple[float, float], grip: float) -> bool:
+    """Whether ``s``'s arm rests during it: its hand stays within ``path = (m, rad)`` of its pose
+    at the segment's start and its fingers' opening within ``grip`` of theirs."""
+    ee = demo.ee_pose(s.arm)[s.start:s.end]
+    if len(ee) < 2:
+        return True
+    lin = float(np.max(np.linalg.norm(ee[:, :3] - ee[0, :3], axis=1)))
+    rot = tf.as_rotation(ee[:, 3:])
+    ang = float(np.max((rot[0].inv() * rot).magnitude()))
+    key = f"gripper/{s.arm}"
+    g = demo.channels[key][s.start:s.end, 0] if key in demo.channels else np.zeros(len(ee))
+    return lin < path[0] and ang < path[1] and float(np.max(np.abs(g - g[0]))) < grip
+
+
+def _merge_still(demo: Demonstration, segs: list[Segment], path: tuple[float, float],
+                 grip: float) -> list[Segment]:
+    """Segments (of one chunk) during which the arm rests (:func:`_still`) join the segment
+    before them (the first one the segment after it): a rest is the end of the motion before
+    it, not a motion of its own (as :mod:`lfdkit.segment.zvc` treats rests)."""
+    if len(segs) < 2:
+        return segs
+    still = [_still(demo, s, path, grip) for s in segs]
+    if all(still):
+        return segs
+    out: list[Segment] = []
+    pending_start: int | None = None
+    for s, st in zip(segs, still, strict=True):
+        if st and out:
+            p = out[-1]
+            out[-1] = Segment(**{**p.__dict__, "end": s.end})
+        elif st:
+            pending_start = s.start if pending_start is None else pending_start
+        else:
+            if pending_start is not None:
+                s = Segment(**{**s.__dict__, "start": pending_start})
+                pending_start = None
+            if out and out[-1].label == s.label:
+                out[-1] = Segment(**{**out[-1].__dict__, "end": s.end})
+            else:
+                out.append(s)
+    return out
+
+
+def _object_of(demo: Demonstration, frame: str | None) -> str | None:
+    """The body a frame is attached to (``"hole"`` -> ``"tabletop"``), or None for ``"none"``,
+    the world and the frames that never move (``"torso"``)."""
+    if not frame or frame == "none" or frame not in demo.frame_names():
+        return None
+    f = demo.frame(frame)
+    return None if f.kind == "world" or f.parent is None else str(f.parent)
+
+
+def join_same_object(demo: Demonstration, segs: Sequence[Segment], starts: set[int],
+                     frames: dict[str, str]) -> list[Segment]:
+    """``segs`` with each segment that continues a motion relative to the same object joined to
+    the segment before it (module docstring): both of one arm, the second not starting a chunk
+    (``starts``: no arm switch or gripper change between them), and their labels' ``frames`` on
+    one object. The joined segment keeps the first one's label; frames are to be assigned
+    again."""
+    out: list[Segment] = []
+    for x in segs:
+        x = Segment(**{**x.__dict__, "frame": None, "confidence": None})
+        if out and x.start not in starts and x.arm == out[-1].arm:
+            a = _object_of(demo, frames.get(str(out[-1].label)))
+            if a is not None and a == _object_of(demo, frames.get(str(x.label))):
+                out[-1] = Segment(**{**out[-1].__dict__, "end": x.end})
+                continue
+        out.append(x)
+    return out
+
+
 def _merge_short(segs: list[Segment], min_len: int) -> list[Segment]:
     """Absorb segments shorter than ``min_len`` samples into their predecessor (the first one
     into its successor); segments of one label that become adjacent are joined."""
@@ -143,6 +234,12 @@ class PerArmSegmenter(Segmenter):
     frame_threshold : spread (m) above which a label's frame is ``"none"``.
     gripper_breaks : also break where the active arm's fingers start to open or close
         (:func:`gripper_cuts`).
+    rest_path : ``(m, rad)``: a segment whose hand stays this close to its start pose (and
+        fingers within ``rest_grip``) is a rest and joins its predecessor (module docstring);
+        None keeps rests.
+    rest_grip : the finger-opening change below which a segment is a rest.
+    join_same_object : join consecutive segments of one chunk whose frames lie on one object
+        (module docstring, :func:`join_same_object`).
     random_state : seed (one child seed per arm).
 
     Attributes
@@ -157,7 +254,9 @@ class PerArmSegmenter(Segmenter):
     def __init__(self, *, method: str = "bparhmm", params: dict[str, Any] | None = None,
                  every: int = 5, min_seconds: float = 0.3,
                  frames: Sequence[str] | None = None, frame_threshold: float = 0.05,
-                 gripper_breaks: bool = True, random_state: int | None = None) -> None:
+                 gripper_breaks: bool = True, rest_path: tuple[float, float] | None = (0.02, 0.05),
+                 rest_grip: float = 0.2, join_same_object: bool = True,
+                 random_state: int | None = None) -> None:
         self.method = method
         self.params = params
         self.every = every
@@ -165,6 +264,9 @@ class PerArmSegmenter(Segmenter):
         self.frames = frames
         self.frame_threshold = frame_threshold
         self.gripper_breaks = gripper_breaks
+        self.rest_path = rest_path
+        self.rest_grip = rest_grip
+        self.join_same_object = join_same_object
         self.random_state = random_state
 
     def _inner(self, arm: str, seed: np.random.SeedSequence) -> Segmenter:
@@ -191,6 +293,8 @@ class PerArmSegmenter(Segmenter):
             if mapped:
                 mapped[0] = Segment(**{**mapped[0].__dict__, "start": start})
                 mapped[-1] = Segment(**{**mapped[-1].__dict__, "end": end})
+            if self.rest_path is not None:
+                mapped = _merge_still(demo, mapped, tuple(self.rest_path), self.rest_grip)
             out.extend(_merge_short(mapped, min_len))
         if out and out[-1].end != len(demo):
             raise LfdkitError("internal: per-arm segments do not cover the demo")
@@ -234,7 +338,15 @@ class PerArmSegmenter(Segmenter):
         seg = Segmentation(self.name, [d.name or f"demo_{i}" for i, d in enumerate(demos)],
                            segments,
                            {"arms": self.arms_, "method": self.method})
-        self.segmentation_ = self._assign(demos, seg)
+        seg = self._assign(demos, seg)
+        while self.join_same_object:
+            rows = [join_same_object(d, segs, {s for _, s, _ in chunks}, seg.info["frames"])
+                    for d, segs, chunks in zip(demos, seg.segments, plan, strict=True)]
+            if sum(map(len, rows)) == sum(map(len, seg.segments)):
+                break
+            info = {k: v for k, v in seg.info.items() if k not in ("frames", "frame_spread")}
+            seg = self._assign(demos, Segmentation(seg.method, list(seg.demos), rows, info))
+        self.segmentation_ = seg
         return self
 
     def _assign(self, demos: list[Demonstration], seg: Segmentation) -> Segmentation:
@@ -274,6 +386,8 @@ class PerArmSegmenter(Segmenter):
                                                                    self.every)))
         segs = self._chunk_segments(demo, chunks, labels)
         fr = seg.info.get("frames", {})
+        if self.join_same_object:
+            segs = join_same_object(demo, segs, {s for _, s, _ in chunks}, fr)
         return [Segment(**{**x.__dict__, "frame": fr.get(str(x.label), "none")}) for x in segs]
 
     def fit_segment(self, demos: Sequence[Demonstration]) -> Segmentation:

@@ -3,8 +3,10 @@
 ``learn_niekum(demos, method)`` runs the pipeline of Sec. IV from unsegmented demonstrations:
 
 1. segmentation per arm with breaks at arm switches (:class:`lfdkit.segment.arms.
-   PerArmSegmenter`, BP-AR-HMM inside by default), or the demos' ground truth
-   (``segmenter="truth"``: an upper bound that isolates the structure from segmentation errors);
+   PerArmSegmenter`, BP-AR-HMM inside by default, several chains, the best kept; rests and
+   consecutive segments relative to one object joined, as documented there), or the demos'
+   ground truth (``segmenter="truth"``: an upper bound that isolates the structure from
+   segmentation errors);
 2. coordinate-frame assignment of every motion category (inside the per-arm segmenter);
 3. exemplars (:func:`lfdkit.structure.exemplar.exemplars_from_demos`) and the structure:
    ``"fsa"`` (FSA with semantic splitting, "FSA-split"), ``"fsa-basic"`` (no splitting) or
@@ -36,8 +38,11 @@ from lfdkit.structure.skill import Skill
 __all__ = ["METHODS", "BPARHMM_DEFAULTS", "learn_niekum", "segment_niekum"]
 
 
-BPARHMM_DEFAULTS: dict[str, Any] = {"n_iter": 300, "n_chains": 1, "kappa": 50.0}
-"""BP-AR-HMM settings for the per-arm segmentation (at ``every = 5``, i.e. 20 Hz)."""
+BPARHMM_DEFAULTS: dict[str, Any] = {"n_iter": 300, "n_chains": 4, "kappa": 50.0}
+"""BP-AR-HMM settings for the per-arm segmentation (at ``every = 5``, i.e. 20 Hz). Several
+chains, the best one kept per arm (:class:`lfdkit.segment.bparhmm.BPARHMM`): single chains of
+the table leg's right arm differ widely (Hamming distance to the annotations 0.36-0.72 over six
+seeds) and the kept chain's score ranks them well."""
 
 
 def _truth(demos: Sequence[Demonstration]) -> Segmentation:
