@@ -102,10 +102,22 @@ def test_wrong_answer_is_detected():
 @settings(max_examples=20, deadline=None, derandomize=True)
 @given(st.lists(st.integers(0, 9), min_size=2, max_size=12))
 def test_rshift_always_starts_with_pointer_2_right_of_pointer_1(values):
-    """RJMP reuses RSHIFT only in the configuration BSTEP taught it (the frozen core)."""
+    """MAX reuses RSHIFT only in the configurations BSTEP taught it (the frozen core):
+    pointer 2 on pointer 1's right neighbour, pointer 3 off the end."""
     env = ArrayEnv(values)
+    jumps = None
     for _, name, args in max_trace(values).events:
         if name == "RSHIFT":
             assert env.ptr[1] == env.ptr[0] + 1
+            assert env.ptr[2] < env.n - 1 and not env.observe()[8]
+            jumps = None if jumps is None else jumps + 1
+        if name == "RJMP":
+            jumps = 0
         if name == ACT:
             env.act(args)
+    assert jumps == len(values) - 1  # RJMP's own shifts, after the sort's
+
+
+def test_max_trace_puts_pointer_3_back_before_rjmp():
+    top = [(name, args) for depth, name, args in max_trace([3, 1, 2]).events if depth == 1]
+    assert top == [("BUBBLESORT", (0, 0, 0)), (ACT, (0, 2, 0)), ("RJMP", (0, 0, 0))]

@@ -21,6 +21,11 @@ from lfdkit.programs.npi.train import CallSet, TrainLog, called_programs, fit, f
 SINGLE = ("addition", "sort", "canon")
 RECIPES = ("addition", "sort", "canon", "multi", "max")
 TASKS_OF = {"canon": ["canon", "canon-unseen"]}  # what a recipe's model is evaluated on
+# The tasks of the multi-task model (one core for all). Canonicalisation is left out: with it
+# (18 programs, the CNN in the batches) 500 iterations took 6 minutes and left ADD1 at 18%
+# step error; addition + sorting alone were at 2% after 500 (2.5 minutes) and at 0 for every
+# program after 1900 (11 minutes), so the three would need well over 25 minutes.
+MULTI = ("addition", "sort")
 
 
 def new_model(domains: list[str], seed: int = 0) -> NPI:
@@ -73,11 +78,11 @@ def train_task(recipe: str, *, examples: int | None = None, seed: int = 0,
                   iterations=iterations, max_seconds=left(), callback=callback)
         tasks = TASKS_OF.get(recipe, [recipe])
     elif recipe == "multi":
-        model = base if base is not None else new_model(["addition", "array"], seed)
-        traces = task_traces("addition", examples, seed) + task_traces("sort", examples, seed)
+        model = base if base is not None else new_model([TASKS[t].domain for t in MULTI], seed)
+        traces = [tr for t in MULTI for tr in task_traces(t, examples, seed)]
         log = fit(model, CallSet.from_traces(traces, model.config.programs), seed=seed,
                   iterations=iterations, max_seconds=left(), callback=callback)
-        tasks = ["addition", "sort"]
+        tasks = [t for task in MULTI for t in TASKS_OF.get(task, [task])]
     else:
         if base is None or "array" not in base.config.domains:
             raise NPIError("the max task needs a trained sort or multi model to extend "
@@ -87,8 +92,11 @@ def train_task(recipe: str, *, examples: int | None = None, seed: int = 0,
         # pointer 2 right and then call a sub-program until pointer 2 leaves the array.
         rows = model.add_programs(["array/RJMP", "array/MAX"], seed=seed,
                                   like={"array/RJMP": "array/BUBBLE"})
-        data = CallSet.from_traces(task_traces("max", examples, seed),
-                                   model.config.programs)
+        # MAX on every array of length 2 too: 16 random pairs left RJMP's first move wrong
+        # on half of the two-digit arrays (there every pointer is at the start).
+        data = CallSet.from_traces(task_traces("max", examples, seed)
+                                   + [TASKS["max"].trace([a, b]) for a in range(10)
+                                      for b in range(10)], model.config.programs)
         # Old calls replayed: sorts of 32 arrays per length and of every array of length 2
         # (the moved BUBBLESORT key captured BSTEP's calls on two-digit arrays).
         pairs = [TASKS["sort"].trace([a, b]) for a in range(10) for b in range(10)]
@@ -102,7 +110,8 @@ def train_task(recipe: str, *, examples: int | None = None, seed: int = 0,
         freeze_except(model, rows, unlearned)
         log = fit(model, data, seed=seed, iterations=iterations, max_seconds=left(),
                   replay=replay, guard=rows + unlearned, lr=5e-2, callback=callback)
-        tasks = [t for t in ("addition", "sort") if TASKS[t].domain in model.config.domains]
+        tasks = [t for task in SINGLE for t in TASKS_OF.get(task, [task])
+                 if TASKS[t].domain in model.config.domains]
         tasks.append("max")
         model.requires_grad_(True)
     meta = {"recipe": recipe, "tasks": tasks, "seed": seed, "examples": examples,

@@ -16,18 +16,23 @@ RIGHT; ``(1, p, q)`` swaps the values under pointers ``p`` and ``q``. The progra
 - ``RESET``: ``LSHIFT`` while pointer 1 is not at the start, pointer 2 LEFT, pointer 3 RIGHT;
 - ``RJMP`` (learned later with a frozen core): pointer 2 RIGHT, then ``RSHIFT`` while pointer 1
   is not at the end;
-- ``MAX``: ``BUBBLESORT``, then ``RJMP``; the maximum is then under pointer 1.
+- ``MAX``: ``BUBBLESORT``, pointer 3 LEFT, then ``RJMP``; the maximum is then under pointer 1.
 
 The paper does not spell out where ``RESET`` leaves pointer 2; it is put back on pointer 1
 here, so every ``BUBBLE`` starts from the same configuration.
 
 A frozen core reuses a sub-program reliably only in the observation contexts it was learned
-in, and ``RSHIFT`` is learned only inside ``BSTEP``, with pointer 2 on pointer 1's right
-neighbour. ``RJMP`` therefore first moves pointer 2 there (``RESET`` leaves it on pointer 1):
-with both pointers on one cell a frozen ``RSHIFT`` stopped after its first move in about half
-of the MAX runs. Pointer 3 stays at the end, where ``RSHIFT`` never saw it; putting it back
-would need ``ACT(PTR 3 LEFT)``, an argument combination the sort core never emits, which a
-frozen core could not learn to emit (9% step error left after 12 minutes).
+in, and ``RSHIFT`` is learned only inside ``BSTEP``: pointer 2 on pointer 1's right neighbour,
+pointer 3 before the end. ``BUBBLESORT`` leaves pointer 2 on pointer 1 and pointer 3 at the
+end, so ``MAX`` puts pointer 3 back one cell and ``RJMP`` first moves pointer 2 right; every
+``RSHIFT`` of a MAX run then sees what it saw in the sort's last pass. Out of those contexts a
+frozen ``RSHIFT`` stopped after its first move: with both pointers on one cell in about half
+of the MAX runs, with pointer 3 at the end on 5% of its calls (digits 2 and 5 under the
+pointers), which failed 5-25% of the MAX runs of 10-20 digits. ``ACT(PTR 3 LEFT)``,
+``(0, 2, 0)``, is an argument combination the sort core never emits; it is learned in
+``MAX``, between two calls whose arguments ``(0, 0, 0)`` differ from it only in the second
+one. Inside ``RJMP``, next to ``PTR 2 RIGHT`` ``(0, 1, 1)``, the frozen argument head mixed
+up the third argument of the two (4-9% of RJMP's steps wrong after 8-12 minutes).
 """
 
 from __future__ import annotations
@@ -147,6 +152,7 @@ def _rjmp(t: Tracer, args: tuple) -> None:
 
 def _max(t: Tracer, args: tuple) -> None:
     t.call("BUBBLESORT")
+    t.act((MOVE, 2, LEFT))
     t.call("RJMP")
 
 
@@ -161,7 +167,7 @@ def sort_trace(values) -> Trace:
 
 
 def max_trace(values) -> Trace:
-    """The reference trace of ``MAX`` (``BUBBLESORT`` then ``RJMP``) on ``values``."""
+    """The reference trace of ``MAX`` (``BUBBLESORT``, pointer 3 LEFT, ``RJMP``) on ``values``."""
     return Tracer(ArrayEnv(values), BODIES).run("MAX", NO_ARGS)
 
 
