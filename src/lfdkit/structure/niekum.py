@@ -42,7 +42,9 @@ BPARHMM_DEFAULTS: dict[str, Any] = {"n_iter": 300, "n_chains": 4, "kappa": 50.0}
 """BP-AR-HMM settings for the per-arm segmentation (at ``every = 5``, i.e. 20 Hz). Several
 chains, the best one kept per arm (:class:`lfdkit.segment.bparhmm.BPARHMM`): single chains of
 the table leg's right arm differ widely (Hamming distance to the annotations 0.36-0.72 over six
-seeds) and the kept chain's score ranks them well."""
+seeds) and the kept chain's score ranks them well (the left arm's less so). FSA-split learned
+from 8 straight demos replayed 32 of 40 straight layouts with 4 chains, 29 of 40 with one
+(seeds 0-4, 8 layouts each)."""
 
 
 def _truth(demos: Sequence[Demonstration]) -> Segmentation:
