@@ -79,11 +79,13 @@ def main(argv: list[str] | None = None) -> int:
             from lfdkit.programs.npi import checkpoint
 
             before = NumpyCore(checkpoint.load(base_dir)[0])  # the model MAX was added to
-            after = [accuracy(core, "sort", k, args.n)["accuracy"] for k in (5, 20)]
-            ref = [accuracy(before, "sort", k, args.n)["accuracy"] for k in (5, 20)]
-            drop = 100 * (sum(ref) - sum(after)) / 2
-            line(f"sort after adding MAX: drop vs {base_dir.name}", f"{drop:.1f} pt", "<= 1 pt",
-                 drop <= 1.0)
+            for old in (t for t in meta["tasks"] if t != "max"):
+                sizes, n = ((None,), 5 * args.n) if old.startswith("canon") else ((5, 20), args.n)
+                after = [accuracy(core, old, k, n)["accuracy"] for k in sizes]
+                ref = [accuracy(before, old, k, n)["accuracy"] for k in sizes]
+                drop = 100 * (sum(ref) - sum(after)) / len(sizes)
+                line(f"{old} after adding MAX: drop vs {base_dir.name}", f"{drop:.1f} pt",
+                     "<= 1 pt", drop <= 1.0)
     if seconds:
         rate = steps / seconds
         line("inference speed, wall clock (runs above)", f"{rate:,.0f} steps/s", ">= 1000",
