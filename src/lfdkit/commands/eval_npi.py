@@ -30,14 +30,16 @@ def evaluate_npi(models: Path = typer.Option(Path("build/npi"), "--models",
 
     from lfdkit.commands.npi import train_with_progress
     from lfdkit.programs.npi import report
+    from lfdkit.programs.npi.experiment import TRAIN_MINUTES
     from lfdkit.programs.npi.seq2seq import train_seq2seq
     from lfdkit.programs.npi.tasks import TASKS
 
     torch.set_num_threads(1)
     found = report.ensure_models(
         models, seed=seed, train=train,
-        trainer=lambda recipe, base: train_with_progress(recipe, examples=None, seed=seed,
-                                                         base=base))
+        trainer=lambda recipe, base: train_with_progress(
+            recipe, examples=None, seed=seed, base=base,
+            minutes=TRAIN_MINUTES.get(recipe, 14.0)))
     baselines = {}
     for task in ("addition", "sort"):
         if task in found:

@@ -53,7 +53,8 @@ def train(task: str = typer.Argument(..., help="addition, sort, canon, multi or 
           base: Path = typer.Option(None, "--base",
                                     help="For max: the sort or multi model to extend; for "
                                          "the others: a model to go on training."),
-          minutes: float = typer.Option(14.0, "--minutes", help="Training time limit."),
+          minutes: float = typer.Option(None, "--minutes",
+                                        help="Training time limit (default 14; multi 45)."),
           iterations: int = typer.Option(20000, "--iterations", help="Iteration limit.")) -> None:
     """Train an NPI from execution traces and save it (safetensors + JSON)."""
     from lfdkit.programs.npi import checkpoint
@@ -67,6 +68,10 @@ def train(task: str = typer.Argument(..., help="addition, sort, canon, multi or 
         if task != "max" and previous.get("recipe") != task:
             raise LfdkitError(f"--base {base} was trained by recipe "
                               f"{previous.get('recipe')!r}, not {task!r}")
+    from lfdkit.programs.npi.experiment import TRAIN_MINUTES
+
+    if minutes is None:
+        minutes = TRAIN_MINUTES.get(task, 14.0)
     model, meta = train_with_progress(task, examples=examples, seed=seed, base=base_model,
                                       minutes=minutes, iterations=iterations)
     if base is not None:

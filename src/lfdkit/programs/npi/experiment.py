@@ -21,11 +21,13 @@ from lfdkit.programs.npi.train import CallSet, TrainLog, called_programs, fit, f
 SINGLE = ("addition", "sort", "canon")
 RECIPES = ("addition", "sort", "canon", "multi", "max")
 TASKS_OF = {"canon": ["canon", "canon-unseen"]}  # what a recipe's model is evaluated on
-# The tasks of the multi-task model (one core for all). Canonicalisation is left out: with it
-# (18 programs, the CNN in the batches) 500 iterations took 6 minutes and left ADD1 at 18%
-# step error; addition + sorting alone were at 2% after 500 (2.5 minutes) and at 0 for every
-# program after 1900 (11 minutes), so the three would need well over 25 minutes.
-MULTI = ("addition", "sort")
+# The tasks of the multi-task model: one core for all of them, as in the paper's Table 1.
+# With canonicalisation (18 programs, the CNN in the batches) it needs about 40 minutes here
+# (6,601 iterations in 2,436 s to 0 step error on every program), against 11 for addition and
+# sorting alone; hence its longer default budget.
+MULTI = ("addition", "sort", "canon")
+TRAIN_MINUTES = {"multi": 45.0}
+"""Default training budget per recipe, minutes (14 for the others)."""
 
 
 def new_model(domains: list[str], seed: int = 0) -> NPI:

@@ -10,7 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from lfdkit.programs.npi import checkpoint
-from lfdkit.programs.npi.experiment import accuracy, train_task
+from lfdkit.programs.npi.experiment import TRAIN_MINUTES, accuracy, train_task
 from lfdkit.programs.npi.model import NumpyCore
 
 TABLE_LENGTHS = {"addition": (2, 5, 10, 15, 20), "sort": (2, 5, 10, 15, 20),
@@ -21,13 +21,18 @@ CURVE_LENGTHS = {"addition": (5, 10, 20, 50, 100, 500, 1000), "sort": (5, 10, 20
 
 
 def ensure_models(root: Path, *, recipes=("addition", "sort", "canon", "multi", "max"),
-                  seed: int = 0, train: bool = True, minutes: float = 14.0, trainer=None) -> dict:
+                  seed: int = 0, train: bool = True, minutes: float | None = None,
+                  trainer=None) -> dict:
     """``{recipe: (model, meta)}`` for the recipes found in (or trained into) ``root``.
 
-    ``max`` extends the ``multi`` model when there is one, else the ``sort`` model.
+    ``max`` extends the ``multi`` model when there is one, else the ``sort`` model. Each
+    training gets ``minutes`` (default: the recipe's :data:`TRAIN_MINUTES`, else 14).
     """
+    def budget(recipe: str) -> float:
+        return 60.0 * (minutes if minutes is not None else TRAIN_MINUTES.get(recipe, 14.0))
+
     trainer = trainer or (lambda recipe, base: train_task(recipe, seed=seed, base=base,
-                                                          max_seconds=minutes * 60))
+                                                          max_seconds=budget(recipe)))
     models = {}
     for recipe in recipes:
         folder = Path(root) / recipe
