@@ -32,6 +32,7 @@ from lfdkit.sim.robot import HOME, TORQUE_LIMITS, RobotNames
 __all__ = ["ArmGroup", "Gains", "LinearLaw", "OperationalSpaceController", "Target",
            "rotation_error"]
 
+
 @dataclass(frozen=True)
 class Gains:
     """Controller gains (accelerations per unit error: 1/s^2 and 1/s)."""
@@ -60,16 +61,6 @@ def rotation_error(q_des: np.ndarray, q: np.ndarray) -> np.ndarray:
     return out
 
 
-def _index(idx: np.ndarray | slice) -> np.ndarray | slice:
-    """``idx`` as a slice when its addresses are contiguous (cheaper to index with)."""
-    if isinstance(idx, slice):
-        return idx
-    idx = np.asarray(idx)
-    if np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
-        return slice(int(idx[0]), int(idx[0]) + len(idx))
-    return idx
-
-
 class OperationalSpaceController:
     """Hybrid force/position operational-space controller for one arm of a compiled model.
 
@@ -93,8 +84,6 @@ class OperationalSpaceController:
         self.qadr = np.array([model.jnt_qposadr[j] for j in jids])
         self.act = np.array([model.actuator(a).id for a in names.motors])
         self._jac = np.zeros((6, model.nv))
-        # Contiguous addresses (the usual case) index as slices: views, no copies.
-        self._vs = _index(self.dofs)
         g = self.gains
         self._group: ArmGroup | None = None
         self._gain_rows = np.array([[g.kp_pos] * 3 + [g.kp_rot] * 3,       # Kp
@@ -105,7 +94,7 @@ class OperationalSpaceController:
     def jacobian(self, data: mujoco.MjData) -> np.ndarray:
         """``(6, 7)`` end-effector Jacobian (linear rows first), world axes."""
         mujoco.mj_jacSite(self.model, data, self._jac[:3], self._jac[3:], self.site)
-        return self._jac[:, self._vs].copy()
+        return self._jac[:, self.dofs]
 
     def plan(self, data: mujoco.MjData, pos: np.ndarray, quat: np.ndarray, vel: np.ndarray,
              rot: np.ndarray, selection: np.ndarray, force: np.ndarray,

@@ -89,9 +89,9 @@ def check_command(cmd: Command, frames: Iterable[str], arms: Iterable[str]) -> N
     """Raise :class:`CommandError` when ``cmd`` cannot be executed; change nothing."""
     if not isinstance(cmd, Command):
         raise CommandError(f"expected a Command, got {type(cmd).__name__}")
-    if not isinstance(arms, (dict, list, tuple)) and not isinstance(arms, Collection):
+    if not isinstance(arms, Collection):
         arms = list(arms)
-    if not isinstance(frames, (dict, list, tuple)) and not isinstance(frames, Collection):
+    if not isinstance(frames, Collection):
         frames = list(frames)
     if cmd.arm not in arms:
         raise CommandError(f"unknown arm {cmd.arm!r}; this task has {list(arms)}")

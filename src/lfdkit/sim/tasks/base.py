@@ -188,7 +188,6 @@ class Task:
         self._extra = self.extra_frames()
         self.on_compiled()
         self._joint_q = np.concatenate([c.qadr for c in self._ctrl.values()])
-        self._full_m = np.zeros((m.nv, m.nv))
         for a, c in self._ctrl.items():
             d.qpos[c.qadr] = HOME
             d.qpos[self._finger_q[a]] = FINGER_RANGE
@@ -326,13 +325,9 @@ class Task:
 
     def _advance(self) -> None:
         m, d = self.model, self._d
-        full_m = None
-        if len(self._ctrl) > 1:                  # one mass matrix for every arm's plan
-            full_m = self._full_m
-            mujoco.mj_fullM(m, d, full_m)
         targets = [Target(t["pos"], t["quat"], t["vel"], t["rot"], t["sel"], t["force"])
                    for t in (self._target[a] for a in self._ctrl)]
-        law = self._arms.plan(d, targets, full_m)     # every arm's law at once
+        law = self._arms.plan(d, targets)     # every arm's law at once, one mass matrix
         act = self._arms.act
         for _ in range(self.n_substeps):
             law.apply(d, act)
