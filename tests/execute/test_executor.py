@@ -146,3 +146,48 @@ def test_a_node_is_left_only_at_its_goal(skill):
         i = int(np.searchsorted(r.demo.t, t_switch))
         hand = r.demo.channels["ee_pose/right"][i, :3]
         assert np.linalg.norm(hand - w.goal("a")) < 0.006 + 1e-9, (seed, hand, w.goal("a"))
+
+
+def test_cylindrical_step_follows_the_arc():
+    """In a cylindrical frame the reference turns about the axis: started at the goal's radius
+    and height, it keeps them, and its angle follows the critically damped closed form
+    ``e(t) = e0 (1 + w t) exp(-w t)`` with ``w = alpha / 2``, the short way round."""
+    from lfdkit.execute.executor import _cylindrical_step
+    from lfdkit.primitives.attractor import AttractorMP
+
+    alpha, r0, h = 6.0, 0.05, 0.02
+    att = AttractorMP.from_dict({"type": "AttractorMP", "version": 1,
+                                 "params": {"alpha": alpha, "beta": None, "frame": None,
+                                            "modes": ["position"] * 3},
+                                 "goal": [r0 * np.cos(2.8), r0 * np.sin(2.8), h],
+                                 "force_target": [0.0, 0.0, 0.0],
+                                 "modes_": ["position"] * 3, "duration": 1.0})
+    # the frame: moved and turned a quarter about x (its axis horizontal, as the box's edge)
+    frame = np.r_[0.5, -0.1, 0.3, np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0]
+    R = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]], dtype=float)
+    th0 = -2.8  # 0.683 rad the short way (across +-pi), 5.6 rad the long way
+    x = frame[:3] + R @ [r0 * np.cos(th0), r0 * np.sin(th0), h]
+    v = np.zeros(3)
+    dt, w = 0.01, alpha / 2
+    e0 = (th0 + 2 * np.pi) - 2.8
+    for k in range(1, 201):
+        x, v = _cylindrical_step(att, x, v, dt, frame)
+        local = R.T @ (x - frame[:3])
+        assert abs(np.hypot(local[0], local[1]) - r0) < 1e-9
+        assert abs(local[2] - h) < 1e-9
+        th = np.arctan2(local[1], local[0])
+        want = e0 * (1 + w * k * dt) * np.exp(-w * k * dt)
+        got = float(np.angle(np.exp(1j * (th - 2.8))))
+        assert abs(got - want) < 1e-6, (k, got, want)
+
+
+def test_choose_picks_a_successor_never_the_node(skill):
+    from lfdkit.structure import SequenceGraph
+    from lfdkit.structure.sequence_graph import END
+
+    g = SequenceGraph.from_dict(skill.structure)
+    x = np.zeros_like(g.mean_)
+    for node in range(len(g.nodes_)):
+        nxt, p = g.choose(node, x)
+        assert nxt != node and (nxt == END or nxt in g.successors(node))
+        assert 0.0 < p <= 1.0

@@ -16,8 +16,10 @@ import typer
 
 def demo(out: Path = typer.Option(Path("build/demo"), "-o", "--output",
                                   help="Folder for the demo's files."),
-         task: str = typer.Option("reach", "--task", help="Task to teach (lfdkit tasks)."),
-         n_demos: int = typer.Option(4, "--demos", help="Teacher demonstrations."),
+         task: str = typer.Option("light_bulb", "--task", help="Task to teach (lfdkit tasks)."),
+         n_demos: int = typer.Option(9, "--demos", help="Teacher demonstrations."),
+         classifier: str = typer.Option("knn", "--classifier",
+                                        help="Transition classifier: knn or logistic."),
          trials: int = typer.Option(20, "--trials", help="New layouts to replay on."),
          workers: int = typer.Option(1, "--workers", help="Worker processes for replay."),
          video: bool = typer.Option(True, "--video/--no-video", help="Render one replay."),
@@ -63,8 +65,8 @@ def demo(out: Path = typer.Option(Path("build/demo"), "-o", "--output",
         con.print(f"   {entity}: {hmm.n_states_} primitives (BIC over K = {min(hmm.bic_)}.."
                   f"{max(hmm.bic_)})")
 
-    skill = learn_sequence_graph(demos, task=task, k_range=(1, 12), n_restarts=2,
-                                 random_state=seed, progress=report)
+    skill = learn_sequence_graph(demos, task=task, k_range=(1, 15), n_restarts=2,
+                                 classifier=classifier, random_state=seed, progress=report)
     skill.save(out / "skill")
     n_nodes = len(skill.structure["nodes"])
     con.print(f"   sequence graph: {n_nodes} nodes -> {out / 'skill'}")

@@ -14,6 +14,8 @@ def manschitz(trials: int = typer.Option(20, "--trials", help="New layouts per t
               tasks: str = typer.Option("box_flip,box_stack,light_bulb", "--tasks"),
               workers: int = typer.Option(1, "--workers"),
               seed: int = typer.Option(0, "--seed"),
+              classifier: str = typer.Option("knn", "--classifier",
+                                             help="Transition classifier: knn or logistic."),
               as_json: bool = typer.Option(False, "--json")) -> None:
     """Teach (5 / 3 / 9 demos), learn and replay each task; one table."""
     from rich.console import Console
@@ -22,7 +24,7 @@ def manschitz(trials: int = typer.Option(20, "--trials", help="New layouts per t
     from lfdkit.eval.manschitz import run_task
 
     con = Console(stderr=True)
-    rows = [run_task(t.strip(), trials=trials, seed=seed, workers=workers,
+    rows = [run_task(t.strip(), trials=trials, seed=seed, workers=workers, classifier=classifier,
                      log=None if as_json else con.print) for t in tasks.split(",")]
     if as_json:
         typer.echo(json.dumps(rows))

@@ -21,8 +21,8 @@ def learn(file: Path = typer.Argument(..., help="HDF5 demo file."),
           k_max: int = typer.Option(15, "--k-max", help="Largest K tried by BIC."),
           restarts: int = typer.Option(3, "--restarts", help="Baum-Welch restarts per K."),
           classifier: str = typer.Option(None, "--classifier",
-                                         help="logistic or knn (default: logistic for dnd, "
-                                              "knn for fsa/asm)."),
+                                         help="knn (default) or logistic (the paper's "
+                                              "for dnd)."),
           segmenter: str = typer.Option("bparhmm", "--segmenter",
                                         help="fsa/asm: bparhmm (per arm) or truth."),
           iters: int = typer.Option(None, "--iters", help="fsa/asm: BP-AR-HMM iterations."),
@@ -42,7 +42,7 @@ def learn(file: Path = typer.Argument(..., help="HDF5 demo file."),
         _learn_niekum(list(demos), method, out, segmenter=segmenter, iters=iters,
                       classifier=classifier or "knn", seed=seed, con=con)
         return
-    classifier = classifier or "logistic"
+    classifier = classifier or "knn"
     n_states = None
     if k != "auto":
         try:

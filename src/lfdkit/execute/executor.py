@@ -135,6 +135,36 @@ def observation_features(obs, frames: list, arm: str, tare: np.ndarray,
     return np.concatenate([*parts, w if torque else w[:3], [_opening(obs, arm)]])
 
 
+def _cylindrical_step(att, x: np.ndarray, v: np.ndarray, dt: float, frame_pose: np.ndarray,
+                      min_radius: float = 0.01) -> tuple[np.ndarray, np.ndarray]:
+    """One exact attractor step of ``dt`` in a cylindrical frame's coordinates
+    ``(r, theta, h)``: the reference turns about the frame's axis towards its goal (the arc a
+    box flipped about an edge follows) instead of cutting the chord. The angle goes the short
+    way round. Within ``min_radius`` of the axis, where the angle is undefined, the step is
+    Cartesian. World ``x, v (3,)`` in and out."""
+    p, q = frame_pose[:3], frame_pose[3:] / np.linalg.norm(frame_pose[3:])
+    R = _rotation_matrix(q)
+    lx, lv = R.T @ (x - p), R.T @ v
+    g = np.asarray(att.goal_, dtype=float)
+    r, rg = float(np.hypot(lx[0], lx[1])), float(np.hypot(g[0], g[1]))
+    if r < min_radius or rg < min_radius:
+        return att.step(x, v, dt, frame_pose)
+    th = float(np.arctan2(lx[1], lx[0]))
+    thg = th + float(np.angle(np.exp(1j * (np.arctan2(g[1], g[0]) - th))))
+    c = np.array([r, th, lx[2]])
+    dc = np.array([(lx[0] * lv[0] + lx[1] * lv[1]) / r,
+                   (lx[0] * lv[1] - lx[1] * lv[0]) / (r * r), lv[2]])
+    phi = att._transition(dt)
+    e = c - np.array([rg, thg, g[2]])
+    c = np.array([rg, thg, g[2]]) + phi[0, 0] * e + phi[0, 1] * dc
+    dc = phi[1, 0] * e + phi[1, 1] * dc
+    r, th = max(float(c[0]), 0.0), float(c[1])
+    cs, sn = np.cos(th), np.sin(th)
+    lx = np.array([r * cs, r * sn, c[2]])
+    lv = np.array([dc[0] * cs - r * dc[1] * sn, dc[0] * sn + r * dc[1] * cs, dc[2]])
+    return p + R @ lx, R @ lv
+
+
 def _opening(obs, arm: str) -> float:
     g = getattr(obs, "gripper", None)
     if isinstance(g, dict) and arm in g:
@@ -143,8 +173,8 @@ def _opening(obs, arm: str) -> float:
 
 
 def _converged(mps: dict, labels: dict[str, str], frames: dict, obs, x_ref: np.ndarray,
-               q_ref: np.ndarray, hand_speed: float, tol: float, ori_tol: float,
-               hand_rest: float, ee: np.ndarray | None = None,
+               q_ref: np.ndarray, hand_still: float, tol: float, ori_tol: float,
+               hand_settle: float, ee: np.ndarray | None = None,
                arrive_tol: float | None = None) -> bool:
     """Whether node ``labels``' primitives have run their course (see :func:`execute`)."""
     pos = mps["position"][labels["position"]]
@@ -161,7 +191,7 @@ def _converged(mps: dict, labels: dict[str, str], frames: dict, obs, x_ref: np.n
         angle = 2.0 * np.arccos(min(1.0, abs(float(np.dot(g, q_ref)))))
         if angle >= ori_tol:
             return False
-    return hand_speed < hand_rest
+    return hand_still >= hand_settle
 
 
 def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
@@ -171,7 +201,7 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
             saturation_error: float = 0.25, saturation_seconds: float = 1.5,
             end_tolerance: float = 0.005, arrive_tolerance: float | None = 0.005,
             orientation_tolerance: float = 0.05,
-            hand_rest: float = 0.2, record: bool = True) -> Rollout:
+            hand_rest: float = 0.2, hand_settle: float = 0.2, goal_ends: bool = True, record: bool = True) -> Rollout:
     """Run ``skill`` in ``world`` (already reset) and return the :class:`Rollout`.
 
     Limits: ``max_seconds`` (default three times the longest demonstration); a node held longer
@@ -185,7 +215,17 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
     run as stuck, rather than running the next primitive from the wrong place), the
     orientation reference
     within ``orientation_tolerance`` rad of its goal, and the gripper's opening changing by less
-    than ``hand_rest`` per second (the ZVC's rest threshold for the hand).
+    than ``hand_rest`` per second (the ZVC's rest threshold for the hand) for the last
+    ``hand_settle`` seconds of the visit (a gripper just told to close has not started yet).
+
+    With ``goal_ends`` (the default), a node whose position primitive controls every axis by
+    position ends when its primitives have run their course, and its classifier only chooses
+    among the successors (:meth:`SequenceGraph.choose`); a node with force axes has no goal to
+    reach on them, and its classifier decides when to leave as well (the paper's scheme, used
+    for every node without ``goal_ends``). The paper's classifiers decide both; with a handful
+    of simulated demonstrations, the contact forces of a grasp (from -5 to +3.5 N at the
+    end of the nine light-bulb grasps) made "stay" a matter of chance once the hand had
+    closed, and a regrasp stayed put.
     """
     if skill.kind != "sequence_graph":
         raise SkillError(f"execute runs sequence-graph skills; this one is {skill.kind!r}")
@@ -219,13 +259,24 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
     ee = np.asarray(obs.ee_pose[arm], dtype=float)
     x_ref, v_ref, q_ref = ee[:3].copy(), np.zeros(3), ee[3:].copy()
     success, reason, steps = False, "timeout", 0
-    hand_speed = 0.0
+    hand_moved = 0.0  # when the gripper last moved (or the node was entered)
     for steps in range(1, max_steps + 1):  # noqa: B007 - read after the loop
         now = float(obs.t) - t0
         if world.success():
             success, reason = True, None
             break
-        nxt, prob = graph.decide(node, features(obs))
+        x = features(obs)
+        pos_now = mps["position"][graph.nodes_[node]["position"]]
+        if goal_ends and all(m == "position" for m in pos_now.attractor.modes_):
+            # a position attractor ends at its goal: then the classifier says where to go
+            if _converged(mps, graph.nodes_[node], frames, obs, x_ref, q_ref,
+                          now - hand_moved, end_tolerance, orientation_tolerance, hand_settle,
+                          np.asarray(obs.ee_pose[arm], dtype=float)[:3], arrive_tolerance):
+                nxt, prob = graph.choose(node, x)
+            else:
+                nxt, prob = node, 1.0
+        else:
+            nxt, prob = graph.decide(node, x)
         if prob < undecided_probability:
             undecided_since = now if undecided_since is None else undecided_since
             if now - undecided_since > undecided_seconds:
@@ -239,8 +290,8 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
             # a node is left (or the task ended) only once its primitives have run their
             # course: every demonstrated transition came at a rest (module docstring)
             converged = count >= confirm_steps and _converged(
-                mps, graph.nodes_[node], frames, obs, x_ref, q_ref, hand_speed,
-                end_tolerance, orientation_tolerance, hand_rest,
+                mps, graph.nodes_[node], frames, obs, x_ref, q_ref, now - hand_moved,
+                end_tolerance, orientation_tolerance, hand_settle,
                 np.asarray(obs.ee_pose[arm], dtype=float)[:3], arrive_tolerance)
             if count >= confirm_steps and converged:
                 if nxt == END:
@@ -248,6 +299,7 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
                     reason = None if success else "ended without success"
                     break
                 node, entered, pending, count = nxt, now, None, 0
+                hand_moved = now
                 nodes.append((node, now))
                 ee = np.asarray(obs.ee_pose[arm], dtype=float)
                 x_ref, v_ref = ee[:3].copy(), np.zeros(3)
@@ -260,7 +312,10 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
         labels = graph.nodes_[node]
         pos = mps["position"][labels["position"]]
         fp = _frame_pose(frames[pos.frame_name], obs)
-        x_ref, v_ref = pos.attractor.step(x_ref, v_ref, dt, fp)
+        if frames[pos.frame_name].cylindrical:
+            x_ref, v_ref = _cylindrical_step(pos.attractor, x_ref, v_ref, dt, fp)
+        else:
+            x_ref, v_ref = pos.attractor.step(x_ref, v_ref, dt, fp)
         if "orientation" in labels:
             ori = mps["orientation"][labels["orientation"]]
             q_ref = ori.step(q_ref, dt, _frame_pose(frames[ori.frame_name], obs))
@@ -272,7 +327,8 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
                            arm=arm)
         prev_open = _opening(obs, arm)
         obs = world.step(cmd)
-        hand_speed = abs(_opening(obs, arm) - prev_open) / dt
+        if abs(_opening(obs, arm) - prev_open) / dt >= hand_rest:
+            hand_moved = now
         if record:
             observations.append(obs)
         err = float(np.linalg.norm(np.asarray(obs.ee_pose[arm])[:3] - x_ref))

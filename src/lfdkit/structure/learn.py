@@ -50,7 +50,7 @@ ENTITIES = ("position", "orientation", "hand")
 def learn_sequence_graph(demos: Sequence[Demonstration], *, task: str | None = None,
                          arm: str | None = None, frames: Sequence[str] | None = None,
                          k_range: tuple[int, int] = (1, 15), n_states: dict[str, int] | None
-                         = None, n_restarts: int = 3, classifier: str = "logistic",
+                         = None, n_restarts: int = 3, classifier: str = "knn",
                          attractor_alpha: float = 6.0, orientation_rate: float = 3.0,
                          close_below: float = 0.9, goal_from: str = "ends",
                          node_entities: Sequence[str] | None = ("position", "hand"),

@@ -19,8 +19,12 @@ and the log of its length (so that "at the goal", a ball, is a single threshold)
 the hand, standardised. With few demonstrations, positions in unrelated frames correlate with
 the labels by chance and the classifier then fires in the wrong place; and a linear classifier
 on raw positions cannot say "near the goal" when demonstrations approach it from different
-sides. A logistic regression (scikit-learn) is the default; a k-nearest-neighbour classifier is
-the alternative; both are saved as arrays, no pickle. The start node is chosen the same way from
+sides. A k-nearest-neighbour classifier is the default and a logistic regression (scikit-learn;
+the paper's) the alternative; both are saved as arrays, no pickle. The paper's linear boundary
+cannot draw the light bulb's loop decision: after a turn, the bulb is free when the wrist feels
+almost no sideways force, a band around zero that a single hyperplane cannot cut out; with
+nine demonstrations the logistic skill pulled at bulbs that still held (5 of 10 new layouts
+against 10 of 10 with 5 nearest neighbours, same segmentation). The start node is chosen the same way from
 the demos' first samples when they start differently (among the start nodes that began at least
 two demos, when some did).
 """
@@ -122,6 +126,12 @@ class _Fitted:
         return cls(d["kind"], d["classes"], arrays)
 
 
+def _cartesian(rth: np.ndarray) -> np.ndarray:
+    """Cylindrical ``(r, theta, h)`` rows ``(n, 3)`` as Cartesian ``(x, y, h)``."""
+    r, th, h = rth[:, 0], rth[:, 1], rth[:, 2]
+    return np.stack([r * np.cos(th), r * np.sin(th), h], axis=1)
+
+
 class SequenceGraph:
     """Nodes of primitive triples with per-node transition classifiers (module docstring).
 
@@ -130,7 +140,7 @@ class SequenceGraph:
     entities : the entities whose primitives a node activates, in order.
     node_entities : those whose primitive changes make a new node (default: all); each of the
         others takes, per node, the primitive active longest during its visits.
-    classifier : "logistic" (default, C = ``C``) or "knn" (``n_neighbors``).
+    classifier : "knn" (default, ``n_neighbors``) or "logistic" (the paper's, C = ``C``).
     min_node_seconds : runs of a triple shorter than this are absorbed.
     switch_seconds : the end of each visit labelled with its successor.
     torque : the wrist torque among the features (the paper's feature state has the whole
@@ -147,7 +157,7 @@ class SequenceGraph:
     """
 
     def __init__(self, *, entities: Sequence[str] = ("position", "orientation", "hand"),
-                 node_entities: Sequence[str] | None = None, classifier: str = "logistic",
+                 node_entities: Sequence[str] | None = None, classifier: str = "knn",
                  C: float = 1.0, n_neighbors: int = 5,
                  min_node_seconds: float = 0.15, switch_seconds: float = 0.2,
                  torque: bool = True, random_state: int | None = 0) -> None:
@@ -259,6 +269,8 @@ class SequenceGraph:
         nf = len(self.frames_)
         self.columns_ = {}
         self.goals_ = {}
+        self.cylindrical_nodes_ = set()
+        cylindrical = {f for f in self.frames_ if demos[0].frame(f).cylindrical}
         for i, node in enumerate(self.nodes_):
             if mp_frames is None or "position" not in node:
                 used = list(range(nf))
@@ -266,6 +278,8 @@ class SequenceGraph:
                 own = mp_frames.get("position", {}).get(node["position"])
                 used = [k for k, f in enumerate(self.frames_) if f == own] or list(range(nf))
             self.columns_[i] = np.array([3 * k + c for k in used for c in range(3)], dtype=int)
+            if len(used) == 1 and self.frames_[used[0]] in cylindrical:
+                self.cylindrical_nodes_.add(i)
             goal = None
             if mp_goals is not None and "position" in node and len(used) == 1:
                 goal = mp_goals.get("position", {}).get(node["position"])
@@ -303,7 +317,14 @@ class SequenceGraph:
         ``e`` from its primitive's goal in its own frame and ``log(|e| + 1 mm)`` (so that "at
         the goal", a ball, is one threshold, resolved to millimetres), then wrench and hand."""
         x = np.atleast_2d(x)
-        d = x[:, self.columns_[node]] - np.resize(self.goals_[node], len(self.columns_[node]))
+        cols = self.columns_[node]
+        goal = np.resize(self.goals_[node], len(cols))
+        if node in self.cylindrical_nodes_:
+            # near a cylinder's axis (a hand turning a bulb) the angle is noise: compare
+            # Cartesian positions in the frame
+            d = _cartesian(x[:, cols]) - _cartesian(goal[None])
+        else:
+            d = x[:, cols] - goal
         dist = np.log(np.linalg.norm(d, axis=1, keepdims=True) + 1e-3)
         return np.concatenate([d, dist, x[:, -(7 if self.torque else 4):]], axis=1)
 
@@ -359,6 +380,30 @@ class SequenceGraph:
         j = int(np.argmax(q))
         return int(clf.classes[j]), 1.0 - p_stay
 
+    def choose(self, node: int, x: np.ndarray) -> tuple[int, float]:
+        """The successor of ``node`` (a node or :data:`END`, never ``node`` itself) for the
+        feature state ``x (d,)`` and its probability among the successors: what the executor
+        asks once a node's primitives have run their course (see
+        :func:`lfdkit.execute.executor.execute`). A single successor is certain."""
+        succ = [j for j in self.successors(node) if j != node]
+        if not succ:
+            return node, 1.0
+        if len(succ) == 1:
+            return succ[0], 1.0
+        clf = self.classifiers_[node]
+        mu, sd = self.node_scaling_[node]
+        z = (self._expand(node, x) - mu) / sd
+        if node in self.node_range_:
+            lo, hi = self.node_range_[node]
+            z = np.clip(z, lo, hi)
+        p = clf.proba(z)[0]
+        keep = [k for k, c in enumerate(clf.classes) if int(c) in succ]
+        if not keep:
+            return succ[0], 1.0 / len(succ)
+        q = p[keep] / max(float(p[keep].sum()), 1e-12)
+        j = int(np.argmax(q))
+        return int(clf.classes[keep[j]]), float(q[j])
+
     # ------------------------------------------------------------ serialise
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -378,6 +423,7 @@ class SequenceGraph:
             "classifiers": {str(k): c.to_dict() for k, c in self.classifiers_.items()},
             "columns": {str(k): c.copy() for k, c in self.columns_.items()},
             "goals": {str(k): g.copy() for k, g in self.goals_.items()},
+            "cylindrical_nodes": sorted(self.cylindrical_nodes_),
             "node_scaling": {str(k): [m.copy(), v.copy()] for k, (m, v) in
                              self.node_scaling_.items()},
             "node_range": {str(k): [lo.copy(), hi.copy()] for k, (lo, hi) in
@@ -402,6 +448,7 @@ class SequenceGraph:
         g.start_classifier_ = _Fitted.from_dict(d["start_classifier"])
         g.columns_ = {int(k): np.asarray(c, dtype=int) for k, c in d["columns"].items()}
         g.goals_ = {int(k): np.asarray(v, dtype=float) for k, v in d["goals"].items()}
+        g.cylindrical_nodes_ = {int(k) for k in d.get("cylindrical_nodes", [])}
         g.node_scaling_ = {int(k): (np.asarray(m, dtype=float), np.asarray(v, dtype=float))
                            for k, (m, v) in d["node_scaling"].items()}
         g.node_range_ = {int(k): (np.asarray(lo, dtype=float), np.asarray(hi, dtype=float))
