@@ -191,3 +191,20 @@ def test_choose_picks_a_successor_never_the_node(skill):
         nxt, p = g.choose(node, x)
         assert nxt != node and (nxt == END or nxt in g.successors(node))
         assert 0.0 < p <= 1.0
+
+
+def test_endpoint_baseline_learns_the_two_mp_skill():
+    """The paper's Fig. 10 baseline behind the same learner: on the two-MP task, whose segments
+    all reach their goals, end points suffice, and the skill replays."""
+    from lfdkit.errors import LfdkitError
+
+    demos = [teach(s) for s in range(5)]
+    skill = learn_sequence_graph(demos, k_range=(1, 4), n_restarts=2, random_state=0,
+                                 method="endpoint")
+    assert skill.meta["method"] == "endpoint"
+    assert len(skill.primitives["position"]) == 2
+    w = PointWorld()
+    w.reset(100)
+    assert execute(skill, w).success
+    with pytest.raises(LfdkitError, match="unknown method 'gmm'"):
+        learn_sequence_graph(demos, method="gmm")

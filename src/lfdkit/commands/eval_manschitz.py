@@ -14,6 +14,9 @@ def manschitz(trials: int = typer.Option(20, "--trials", help="New layouts per t
               tasks: str = typer.Option("box_flip,box_stack,light_bulb", "--tasks"),
               workers: int = typer.Option(1, "--workers"),
               seed: int = typer.Option(0, "--seed"),
+              methods: str = typer.Option("dnd", "--methods",
+                                          help="Segmenters, comma-separated: dnd, endpoint "
+                                               "(the paper's Fig. 10 baseline)."),
               classifier: str = typer.Option("knn", "--classifier",
                                              help="Transition classifier: knn or logistic."),
               as_json: bool = typer.Option(False, "--json")) -> None:
@@ -25,15 +28,16 @@ def manschitz(trials: int = typer.Option(20, "--trials", help="New layouts per t
 
     con = Console(stderr=True)
     rows = [run_task(t.strip(), trials=trials, seed=seed, workers=workers, classifier=classifier,
-                     log=None if as_json else con.print) for t in tasks.split(",")]
+                     method=m.strip(), log=None if as_json else con.print)
+            for t in tasks.split(",") for m in methods.split(",")]
     if as_json:
         typer.echo(json.dumps(rows))
         return
-    table = Table("task", "demos", "MPs pos/ori/hand", "nodes", "label acc", "boundary F1",
-                  "node acc", "node F1", "frames right", "success", "95% CI")
+    table = Table("task", "method", "demos", "MPs pos/ori/hand", "nodes", "label acc",
+                  "boundary F1", "node acc", "node F1", "frames right", "success", "95% CI")
     for r in rows:
         m = r["mps"]
-        table.add_row(r["task"], str(r["demos"]),
+        table.add_row(r["task"], r["method"], str(r["demos"]),
                       f"{m.get('position')}/{m.get('orientation')}/{m.get('hand')}",
                       str(r["nodes"]), f"{r['label_accuracy']:.2f}", f"{r['boundary_f1']:.2f}",
                       f"{r['node_label_accuracy']:.2f}", f"{r['node_boundary_f1']:.2f}",

@@ -9,7 +9,7 @@ import typer
 
 from lfdkit.errors import LfdkitError
 
-METHODS = ("dnd", "fsa", "fsa-basic", "asm")
+METHODS = ("dnd", "endpoint", "fsa", "fsa-basic", "asm")
 """``dnd``: Manschitz et al. (2020) sequence graph; ``fsa`` (with semantic splitting),
 ``fsa-basic``, ``asm``: Niekum et al. (2013)."""
 
@@ -38,7 +38,7 @@ def learn(file: Path = typer.Argument(..., help="HDF5 demo file."),
     if len(demos) == 0:
         raise LfdkitError(f"{file}: no demonstrations")
     con = Console(stderr=True)
-    if method != "dnd":
+    if method not in ("dnd", "endpoint"):
         _learn_niekum(list(demos), method, out, segmenter=segmenter, iters=iters,
                       classifier=classifier or "knn", seed=seed, con=con)
         return
@@ -55,9 +55,9 @@ def learn(file: Path = typer.Argument(..., help="HDF5 demo file."),
     def report(entity, hmm, segmentation):
         con.print(f"  {entity}: K = {hmm.n_states_} (BIC over {sorted(hmm.bic_)})")
 
-    with con.status(f"learning from {len(demos)} demos (DND-HMM per entity, BIC)..."):
+    with con.status(f"learning from {len(demos)} demos ({method.upper()} HMM per entity, BIC)..."):
         skill = learn_sequence_graph(list(demos), k_range=(1, k_max), n_states=n_states,
-                                     n_restarts=restarts, classifier=classifier,
+                                     n_restarts=restarts, classifier=classifier, method=method,
                                      random_state=seed, progress=report)
     skill.save(out)
     g = skill.structure

@@ -74,7 +74,7 @@ def node_scores(demos: list, visits: list) -> dict[str, float]:
 
 
 def run_task(task: str, *, n_demos: int | None = None, trials: int = 20, seed: int = 0,
-             workers: int = 1, classifier: str = "knn",
+             workers: int = 1, classifier: str = "knn", method: str = "dnd",
              log: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Teach, learn and replay ``task``; the table row as a dict."""
     n_demos = n_demos or PAPER_DEMOS.get(task, 5)
@@ -91,14 +91,16 @@ def run_task(task: str, *, n_demos: int | None = None, trials: int = 20, seed: i
             log(f"  {task}: {entity} K = {hmm.n_states_}")
 
     skill = learn_sequence_graph(demos, task=task, k_range=(1, 15), n_restarts=2,
-                                 classifier=classifier, random_state=seed, progress=progress)
+                                 classifier=classifier, method=method, random_state=seed,
+                                 progress=progress)
     seg = skill.meta["segmentation"]["position"]
     # the position segmentation the skill was learned from, against the ground truth
     scores = position_scores(demos, position_segments)
     nodes = node_scores(demos, skill.structure["visits"])
     learned = time.perf_counter() - t0
     replay = evaluate_skill(skill, trials, seed=10_000 + seed, workers=workers)
-    return {"task": task, "demos": n_demos, "classifier": classifier, "mps": info, "nodes": len(skill.structure["nodes"]),
+    return {"task": task, "method": method, "demos": n_demos, "classifier": classifier,
+            "mps": info, "nodes": len(skill.structure["nodes"]),
             **scores, "node_label_accuracy": nodes["label_accuracy"],
             "node_boundary_f1": nodes["boundary_f1"],
             "frames": sorted({mp["frame"] for mp in seg["mps"]}),

@@ -201,7 +201,8 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
             saturation_error: float = 0.25, saturation_seconds: float = 1.5,
             end_tolerance: float = 0.005, arrive_tolerance: float | None = 0.005,
             orientation_tolerance: float = 0.05,
-            hand_rest: float = 0.2, hand_settle: float = 0.2, goal_ends: bool = True, record: bool = True) -> Rollout:
+            hand_rest: float = 0.2, hand_settle: float = 0.2, goal_ends: bool = True,
+            record: bool = True) -> Rollout:
     """Run ``skill`` in ``world`` (already reset) and return the :class:`Rollout`.
 
     Limits: ``max_seconds`` (default three times the longest demonstration); a node held longer

@@ -54,13 +54,15 @@ def learn_sequence_graph(demos: Sequence[Demonstration], *, task: str | None = N
                          attractor_alpha: float = 6.0, orientation_rate: float = 3.0,
                          close_below: float = 0.9, goal_from: str = "ends",
                          node_entities: Sequence[str] | None = ("position", "hand"),
-                         random_state: int = 0,
+                         random_state: int = 0, method: str = "dnd",
                          progress: Any = None,
                          segments: dict[str, Sequence[Sequence[Segment]]] | None = None
                          ) -> Skill:
     """Learn a :class:`~lfdkit.structure.skill.Skill` of kind "sequence_graph" (see module).
 
-    ``progress(entity, hmm, segmentation)`` is called after each entity is segmented.
+    ``method`` "dnd" segments with the DND-HMM; "endpoint" with the paper's Fig. 10 baseline
+    (:class:`~lfdkit.segment.baselines.EndpointHMM`: the same HMM with Gaussians on segment end
+    points). ``progress(entity, hmm, segmentation)`` is called after each entity is segmented.
     ``segments`` (entity -> per demo, segments covering it with label and frame) replaces the
     DND-HMM for the entities it names: each label becomes a primitive in its segments' frame,
     with the goal where they ended (:func:`primitives_from_segments`); a baseline segmenter's
@@ -69,6 +71,11 @@ def learn_sequence_graph(demos: Sequence[Demonstration], *, task: str | None = N
     demos = list(demos)
     if not demos:
         raise LfdkitError("learn: no demonstrations")
+    from lfdkit.segment.baselines import EndpointHMM
+
+    hmm_types = {"dnd": DNDHMM, "endpoint": EndpointHMM}
+    if method not in hmm_types:
+        raise LfdkitError(f"learn: unknown method {method!r}; use one of {sorted(hmm_types)}")
     arm = arm or demos[0].arms[0]
     frames = list(frames or demos[0].frame_names())
     task = task or demos[0].task or "unknown"
@@ -100,9 +107,9 @@ def learn_sequence_graph(demos: Sequence[Demonstration], *, task: str | None = N
                                     for k, v in prims[entity].items()]}
             continue
         fixed = (n_states or {}).get(entity)
-        hmm = DNDHMM(entity=entity, arm=arm, frames=frames, n_restarts=n_restarts,
-                     k_range=k_range, n_states=fixed if fixed else "auto",
-                     random_state=random_state)
+        hmm = hmm_types[method](entity=entity, arm=arm, frames=frames, n_restarts=n_restarts,
+                                k_range=k_range, n_states=fixed if fixed else "auto",
+                                random_state=random_state)
         seg = hmm.fit_segment(demos)
         if progress is not None:
             progress(entity, hmm, seg)
@@ -146,7 +153,7 @@ def learn_sequence_graph(demos: Sequence[Demonstration], *, task: str | None = N
     mp_frames = {e: {lab: d["frame"] for lab, d in m.items()} for e, m in prims.items()}
     graph.fit(demos, labels, frames, arm, mp_frames, goals)
     frame_objs = [demos[0].frame(f) for f in frames]
-    meta = {"method": "dnd", "demos": len(demos),
+    meta = {"method": method, "demos": len(demos),
             "demo_seeds": [d.meta.get("seed") for d in demos],
             "max_demo_seconds": max(d.duration for d in demos), "segmentation": info}
     skill = Skill("sequence_graph", task, arm, frame_objs, prims, graph.to_dict(), meta)

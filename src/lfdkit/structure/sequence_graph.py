@@ -24,9 +24,9 @@ the paper's) the alternative; both are saved as arrays, no pickle. The paper's l
 cannot draw the light bulb's loop decision: after a turn, the bulb is free when the wrist feels
 almost no sideways force, a band around zero that a single hyperplane cannot cut out; with
 nine demonstrations the logistic skill pulled at bulbs that still held (5 of 10 new layouts
-against 10 of 10 with 5 nearest neighbours, same segmentation). The start node is chosen the same way from
-the demos' first samples when they start differently (among the start nodes that began at least
-two demos, when some did).
+against 10 of 10 with 5 nearest neighbours, same segmentation). The start node is chosen the
+same way from the demos' first samples when they start differently (among the start nodes
+that began at least two demos, when some did).
 """
 
 from __future__ import annotations
