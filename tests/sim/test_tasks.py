@@ -176,3 +176,45 @@ def test_task_teacher_method_and_two_arm_scene():
     assert ok and demo.meta["seed"] == 7
     model = scene_spec({"left": (0.0, 0.6, 0.0), "right": (0.0, -0.6, 0.0)}).compile()
     assert model.nu == 18 and model.nsensor == 4       # 7 motors + 2 fingers, F and T, per arm
+
+
+def test_force_in_a_cylindrical_frame_acts_along_its_radius():
+    """A cylindrical frame's control axes are radial, tangential and axial at the hand (as
+    the task-space data express its forces): 4 N on the first axis of the box-flip ``edge``
+    frame, whose local x points along the world's x, lifts the hand (it is above the edge, so
+    outwards is up) and leaves its angle and axial position; the frame's local x would have
+    pushed it along the world's x."""
+    task = make_task("box_flip")
+    obs = task.reset(3)
+    start = obs.ee_pose["right"].copy()
+    c0 = _edge_cyl(task, obs)
+    hold = _in_edge(task, start)
+    for _ in range(40):
+        obs = task.step(Command(pose=hold, frame="edge", control=("force", "position",
+                                "position"), force=np.array([4.0, 0.0, 0.0])))
+    c1 = _edge_cyl(task, obs)
+    moved = obs.ee_pose["right"][:3] - start[:3]
+    assert c1[0] - c0[0] > 0.01, (c0, c1)            # outwards along the radius
+    assert abs(c1[1] - c0[1]) < 0.02 and abs(c1[2] - c0[2]) < 0.005
+    # in the world: along the line from the edge to the hand (mostly up), not along x
+    from lfdkit.sim import _pose
+
+    edge = task.frame_pose("edge")
+    axis = _pose.quat_to_mat(edge[3:])[:, 2]
+    radial = start[:3] - edge[:3]
+    radial -= (radial @ axis) * axis
+    cos = float(moved @ radial) / (np.linalg.norm(moved) * np.linalg.norm(radial))
+    assert cos > 0.98 and moved[2] > 0.01, (moved, radial)
+
+
+def _in_edge(task, world_pose):
+    from lfdkit.sim import _pose
+
+    return _pose.relative(task.frame_pose("edge"), world_pose)
+
+
+def _edge_cyl(task, obs):
+    from lfdkit.data.taskspace import cartesian_to_cylindrical
+
+    p = _in_edge(task, obs.ee_pose["right"])[:3]
+    return cartesian_to_cylindrical(p[None])[0]

@@ -178,8 +178,18 @@ def _converged(mps: dict, labels: dict[str, str], frames: dict, obs, x_ref: np.n
                arrive_tol: float | None = None) -> bool:
     """Whether node ``labels``' primitives have run their course (see :func:`execute`)."""
     pos = mps["position"][labels["position"]]
-    fp = _frame_pose(frames[pos.frame_name], obs)
+    frame = frames[pos.frame_name]
+    fp = _frame_pose(frame, obs)
     sel, goal = pos.attractor.selection(fp), pos.attractor.goal_world(fp)
+    if frame.cylindrical and ee is not None and not np.all(pos.attractor.mask_ == 1.0):
+        # the control axes of a cylindrical frame are radial, tangential, axial at the hand
+        R = _rotation_matrix(fp[3:] / np.linalg.norm(fp[3:]))
+        local = R.T @ (ee - fp[:3])
+        if np.hypot(local[0], local[1]) >= 0.01:
+            th = float(np.arctan2(local[1], local[0]))
+            Rc = R @ np.array([[np.cos(th), -np.sin(th), 0.0], [np.sin(th), np.cos(th), 0.0],
+                               [0.0, 0.0, 1.0]])
+            sel = (Rc * pos.attractor.mask_) @ Rc.T
     if float(np.linalg.norm(sel @ (goal - x_ref))) >= tol:
         return False
     if arrive_tol is not None and ee is not None and float(

@@ -34,8 +34,11 @@ class Command:
     Attributes
     ----------
     pose : ``(7,)`` target pose (x, y, z, qw, qx, qy, qz) of the end effector in ``frame``, or
-        None to keep the previous target. In a cylindrical frame the pose is still Cartesian,
-        in the frame's local axes.
+        None to keep the previous target. In a cylindrical frame the pose (and ``velocity``) is
+        still Cartesian, in the frame's local axes, while ``control`` and ``force`` refer to the
+        cylinder's radial, tangential and axial directions at the end effector (as the task-space
+        data express a cylindrical frame's forces; the frame's own axes within 1 cm of its
+        axis).
     frame : the frame ``pose``, ``velocity``, ``control`` and ``force`` are expressed in.
     velocity : ``(6,)`` feed-forward twist (m/s, rad/s) in ``frame``, or None (zero).
     control : per task-space axis of ``frame``, "position" or "force": three entries (the

@@ -115,7 +115,9 @@ class BoxFlip(Task):
             phi = FLIP_TO * float(min_jerk(np.array([k / n]))[0][0])
             turn = np.r_[0.0, 0.0, 0.0, np.cos(phi / 2), 0.0, 0.0, np.sin(phi / 2)]
             world = _pose.compose(_pose.compose(edge, turn), hand_in_edge)
-            teacher.step_command(world, frame="edge", control=push, force=f_flip)
+            # pressed along the obstacle's x, which is the edge frame's local x: a command in
+            # the (cylindrical) edge frame would press along its radius instead
+            teacher.step_command(world, frame="obstacle", control=push, force=f_flip)
         teacher.pose = teacher.task.observe().ee_pose[teacher.arm].copy()
         teacher.grip("release box", 1.0, frame="edge", duration=0.4)
         R = _pose.quat_to_mat(teacher.pose[3:])
