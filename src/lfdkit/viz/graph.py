@@ -59,11 +59,16 @@ def draw_sequence_graph(skill: Skill, out: str | os.PathLike) -> None:
                 bbox={"boxstyle": "round", "fc": face, "ec": "#444444"})
     for (i, j), count in g.edges_.items():
         (x0, y0), (x1, y1) = pos[i], pos[j]
-        rad = 0.6 if i == j else (0.25 if np.hypot(x1 - x0, y1 - y0) > 3.5 else 0.1)
+        rad = 0.6 if i == j else (0.25 if np.hypot(x1 - x0, y1 - y0) > 3.5 else 0.15)
         ax.add_patch(FancyArrowPatch((x0, y0), (x1, y1), connectionstyle=f"arc3,rad={rad}",
                                      arrowstyle="-|>", mutation_scale=12, color="#555555",
                                      shrinkA=28, shrinkB=28))
-        ax.text((x0 + x1) / 2, (y0 + y1) / 2 + 0.15, str(count), fontsize=7, color="#aa0000")
+        # the count at the arc's middle (arc3's Bezier at t = 1/2): the two directions of a
+        # pair of nodes bow to opposite sides, and so do their labels
+        dx, dy = x1 - x0, y1 - y0
+        ax.text((x0 + x1) / 2 + 0.5 * rad * dy, (y0 + y1) / 2 - 0.5 * rad * dx, str(count),
+                fontsize=7, color="#aa0000", ha="center", va="center",
+                bbox={"boxstyle": "round,pad=0.1", "fc": "white", "ec": "none"})
     xs = [p[0] for p in pos.values()]
     ys = [p[1] for p in pos.values()]
     ax.set_xlim(min(xs) - 1.6, max(xs) + 1.6)
