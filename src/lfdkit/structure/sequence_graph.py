@@ -93,8 +93,9 @@ class _Fitted:
         self.classes = np.asarray(classes, dtype=int)
         self.arrays = {k: np.asarray(v, dtype=float) for k, v in arrays.items()}
 
-    def proba(self, x: np.ndarray) -> np.ndarray:
-        """Class probabilities ``(n, n_classes)`` of standardised features ``x (n, d)``."""
+    def proba(self, x: np.ndarray, among: np.ndarray | None = None) -> np.ndarray:
+        """Class probabilities ``(n, n_classes)`` of standardised features ``x (n, d)``; for
+        k-NN with ``among``, only training samples of those classes are neighbours."""
         x = np.atleast_2d(x)
         if len(self.classes) == 1:
             return np.ones((len(x), 1))
@@ -108,7 +109,10 @@ class _Fitted:
             return e / e.sum(axis=1, keepdims=True)
         # k-NN: the share of each class among the k nearest training samples
         train, labels = self.arrays["x"], self.arrays["y"].astype(int)
-        k = int(self.arrays["k"][0])
+        if among is not None:
+            rows = np.isin(labels, np.asarray(among, dtype=int))
+            train, labels = train[rows], labels[rows]
+        k = min(int(self.arrays["k"][0]), len(labels))
         d2 = ((x[:, None, :] - train[None]) ** 2).sum(-1)
         nearest = np.argsort(d2, axis=1)[:, :k]
         votes = labels[nearest]
@@ -396,11 +400,17 @@ class SequenceGraph:
         if node in self.node_range_:
             lo, hi = self.node_range_[node]
             z = np.clip(z, lo, hi)
-        p = clf.proba(z)[0]
         keep = [k for k, c in enumerate(clf.classes) if int(c) in succ]
         if not keep:
             return succ[0], 1.0 / len(succ)
-        q = p[keep] / max(float(p[keep].sum()), 1e-12)
+        if clf.kind == "knn":
+            # the nearest samples labelled with a successor vote: the nearest ones overall
+            # may all be "stay" samples, which say nothing about where to go
+            p = clf.proba(z, among=clf.classes[keep])[0]
+            q = p[keep]
+        else:
+            p = clf.proba(z)[0]
+            q = p[keep] / max(float(p[keep].sum()), 1e-12)
         j = int(np.argmax(q))
         return int(clf.classes[keep[j]]), float(q[j])
 
