@@ -28,6 +28,15 @@ version jams the screw on the hole's rim):
   frames are then assigned again, repeated until nothing joins. Segments in different frames of
   different objects, or of no object, stay apart.
 
+An AR mode describes how the hand moves, not where to: one mode may serve several purposes
+(a slow vertical motion lowers the hand onto the leg, and later onto the tabletop), and then
+its end points cluster in no one frame and the label's frame is ``"none"``. Niekum et al.'s
+semantic splitting criterion (a) compares the frames of a node's *exemplars*, so frames belong
+to segments: each segment of such a label gets the frame in which most of the label's other
+segments end near it (:func:`refine_frames`, ``refine_frames``), ``"none"`` when none does.
+Without it, re-segmenting demos plus corrections (where one mode took over an approach, a hold
+and a retreat) replayed the approach to the leg as a displacement from wherever the hand was.
+
 The arm active before the first switch is the arm of a switch at the demo's first instant if
 there is one, else ``meta["initial_arm"]``, else (two arms) the arm the first switch is *not*
 to, else the demo's only arm.
@@ -49,12 +58,13 @@ import numpy as np
 from lfdkit.data import transforms as tf
 from lfdkit.data.demonstration import Demonstration
 from lfdkit.data.segment import Segment
+from lfdkit.data.taskspace import project
 from lfdkit.errors import LfdkitError
 from lfdkit.segment.base import Segmentation, Segmenter, get_segmenter, register_segmenter
-from lfdkit.segment.frames import assign_frames
+from lfdkit.segment.frames import _attached, assign_frames, endpoint_spread
 
 __all__ = ["PerArmSegmenter", "active_chunks", "downsample", "gripper_cuts",
-           "join_same_object"]
+           "join_same_object", "refine_frames"]
 
 ARM_SWITCH = "arm_switch"
 
@@ -99,11 +109,14 @@ def active_chunks(demo: Demonstration) -> list[tuple[str, int, int]]:
 
 
 def gripper_cuts(demo: Demonstration, arm: str, start: int, end: int, *,
-                 rate: float = 0.5, min_gap: float = 0.2) -> list[int]:
+                 rate: float = 0.5, min_gap: float = 0.2, min_change: float = 0.2) -> list[int]:
     """Sample indices in ``[start, end)`` where ``arm``'s fingers start to open or close (the
-    opening changes faster than ``rate`` per second after being still), at least ``min_gap``
-    seconds from the range's ends and from each other: contact changes as forced breaks, as
-    Manschitz et al. (2020) cut at contact changes."""
+    opening changes faster than ``rate`` per second after being still, and moves at least
+    ``min_change`` from where it was before it is still again), at least ``min_gap`` seconds from
+    the range's ends and from each other: contact changes as forced breaks, as Manschitz et al.
+    (2020) cut at contact changes. ``min_change`` keeps out the fingers' jitter (open fingers
+    brushing the table bounce by 0.05-0.07 of their opening when the arm is at full stretch:
+    a robot's reach for a leg out of range was cut into nine pieces)."""
     key = f"gripper/{arm}"
     if key not in demo.channels or end - start < 3:
         return []
@@ -115,6 +128,9 @@ def gripper_cuts(demo: Demonstration, arm: str, start: int, end: int, *,
     out: list[int] = []
     for i in onsets:
         if t[i] - t[0] < min_gap or t[-1] - t[i] < min_gap:
+            continue
+        run_end = i + int(np.argmin(moving[i:])) if not moving[i:].all() else len(g)
+        if float(np.max(np.abs(g[i - 1:run_end] - g[i - 1]))) < min_change:
             continue
         if out and t[i] - demo.t[out[-1]] < min_gap:
             continue
@@ -189,18 +205,72 @@ def join_same_object(demo: Demonstration, segs: Sequence[Segment], starts: set[i
     """``segs`` with each segment that continues a motion relative to the same object joined to
     the segment before it (module docstring): both of one arm, the second not starting a chunk
     (``starts``: no arm switch or gripper change between them), and their labels' ``frames`` on
-    one object. The joined segment keeps the first one's label; frames are to be assigned
-    again."""
+    one object (a label whose frame is ``"none"``: the segment's own frame, from
+    :func:`refine_frames`). The joined segment keeps the first one's label; frames are to be
+    assigned again."""
+    def frame_of(x: Segment) -> str | None:
+        f = frames.get(str(x.label))
+        return x.frame if f in (None, "none") else f
+
     out: list[Segment] = []
+    prev: str | None = None
     for x in segs:
+        f = frame_of(x)
         x = Segment(**{**x.__dict__, "frame": None, "confidence": None})
         if out and x.start not in starts and x.arm == out[-1].arm:
-            a = _object_of(demo, frames.get(str(out[-1].label)))
-            if a is not None and a == _object_of(demo, frames.get(str(x.label))):
+            a = _object_of(demo, prev)
+            if a is not None and a == _object_of(demo, f):
                 out[-1] = Segment(**{**out[-1].__dict__, "end": x.end})
                 continue
         out.append(x)
+        prev = f
     return out
+
+
+def refine_frames(demos: Sequence[Demonstration], seg: Segmentation, arm: str,
+                  frames: Sequence[str], *, radius: float = 0.05, attached_tol: float = 0.01,
+                  attached_motion: float = 0.005) -> Segmentation:
+    """Frames per segment for the labels whose end points cluster in no frame (module
+    docstring): each of their segments gets the frame in which the most of the label's other
+    segments end within ``radius`` of its end point (ties: the tighter such cluster by
+    :func:`~lfdkit.segment.frames.endpoint_spread`, then the order of ``frames``), skipping
+    frames it carries along (:mod:`lfdkit.segment.frames`); ``"none"`` when no other segment
+    ends near it in any frame. ``seg`` holds ``arm``'s segments with frames assigned per label
+    (``info["frames"]``); other labels' segments are kept."""
+    loose = {lab for lab, f in seg.info.get("frames", {}).items() if f == "none"}
+    where = [(i, k) for i, segs in enumerate(seg.segments) for k, s in enumerate(segs)
+             if str(s.label) in loose]
+    if not where:
+        return seg
+    ends: dict[tuple[int, int], dict[str, np.ndarray]] = {}
+    carried: dict[tuple[int, int], set[str]] = {}
+    for i in sorted({i for i, _ in where}):
+        ts = project(demos[i], list(frames))
+        for k, s in enumerate(seg.segments[i]):
+            if str(s.label) in loose:
+                ends[(i, k)] = {f: np.asarray(ts.position[arm][f][s.end - 1], dtype=float)
+                                for f in frames}
+                carried[(i, k)] = _attached(demos[i], ts, arm, frames, s, attached_tol,
+                                            attached_motion)
+    out = [list(segs) for segs in seg.segments]
+    for i, k in where:
+        label = str(seg.segments[i][k].label)
+        best: tuple[int, float, int] | None = None
+        choice = "none"
+        for order, f in enumerate(frames):
+            if f in carried[(i, k)]:
+                continue
+            near = [ends[key][f] for key in ends
+                    if str(seg.segments[key[0]][key[1]].label) == label
+                    and f not in carried[key]
+                    and float(np.linalg.norm(ends[key][f] - ends[(i, k)][f])) <= radius]
+            if len(near) < 2:
+                continue
+            rank = (-len(near), endpoint_spread(np.array(near)), order)
+            if best is None or rank < best:
+                best, choice = rank, f
+        out[i][k] = Segment(**{**out[i][k].__dict__, "frame": choice, "confidence": 0.0})
+    return Segmentation(seg.method, list(seg.demos), out, dict(seg.info))
 
 
 def _merge_short(segs: list[Segment], min_len: int) -> list[Segment]:
@@ -240,6 +310,8 @@ class PerArmSegmenter(Segmenter):
     rest_grip : the finger-opening change below which a segment is a rest.
     join_same_object : join consecutive segments of one chunk whose frames lie on one object
         (module docstring, :func:`join_same_object`).
+    refine_frames : give the segments of labels without a frame frames of their own
+        (module docstring, :func:`refine_frames`).
     random_state : seed (one child seed per arm).
 
     Attributes
@@ -256,7 +328,7 @@ class PerArmSegmenter(Segmenter):
                  frames: Sequence[str] | None = None, frame_threshold: float = 0.05,
                  gripper_breaks: bool = True, rest_path: tuple[float, float] | None = (0.02, 0.05),
                  rest_grip: float = 0.2, join_same_object: bool = True,
-                 random_state: int | None = None) -> None:
+                 refine_frames: bool = True, random_state: int | None = None) -> None:
         self.method = method
         self.params = params
         self.every = every
@@ -267,6 +339,7 @@ class PerArmSegmenter(Segmenter):
         self.rest_path = rest_path
         self.rest_grip = rest_grip
         self.join_same_object = join_same_object
+        self.refine_frames = refine_frames
         self.random_state = random_state
 
     def _inner(self, arm: str, seed: np.random.SeedSequence) -> Segmenter:
@@ -349,6 +422,15 @@ class PerArmSegmenter(Segmenter):
         self.segmentation_ = seg
         return self
 
+    def _candidates(self, demos: Sequence[Demonstration]) -> list[str]:
+        """The candidate frames: ``frames``, else every frame all demos have."""
+        if self.frames is not None:
+            return list(self.frames)
+        common = set(demos[0].frame_names())
+        for d in demos[1:]:
+            common &= set(d.frame_names())
+        return [f for f in demos[0].frame_names() if f in common]
+
     def _assign(self, demos: list[Demonstration], seg: Segmentation) -> Segmentation:
         """Frames per arm: each arm's labels from that arm's end points."""
         frames: dict[str, str] = {}
@@ -358,8 +440,12 @@ class PerArmSegmenter(Segmenter):
             keep = [(i, d) for i, d in enumerate(demos) if idx[i]]
             sub = Segmentation(seg.method, [seg.demos[i] for i, _ in keep],
                                [[seg.segments[i][j] for j in idx[i]] for i, _ in keep])
-            out = assign_frames([d for _, d in keep], sub, arm=arm, frames=self.frames,
+            kept = [d for _, d in keep]
+            out = assign_frames(kept, sub, arm=arm, frames=self.frames,
                                 threshold=self.frame_threshold)
+            if self.refine_frames:
+                out = refine_frames(kept, out, arm, self._candidates(kept),
+                                    radius=self.frame_threshold)
             frames.update(out.info["frames"])
             for (i, _), segs in zip(keep, out.segments, strict=True):
                 for j, s in zip(idx[i], segs, strict=True):
