@@ -57,11 +57,14 @@ def demo(out: Path = typer.Option(Path("build/demo"), "-o", "--output",
     demos = list(store)
     con.print(f"[bold]2. learn[/] from {len(demos)} demos ({path})")
     found = {}
-    segs: list = []  # the first demo's segments of every entity, for the plot
+    # the plot shows the longest demo's segments of every entity (on the light bulb, the one
+    # with the most unscrew cycles)
+    shown = max(range(len(demos)), key=lambda i: demos[i].duration)
+    segs: list = []
 
     def report(entity, hmm, segmentation):
         found[entity] = hmm.n_states_
-        segs.extend(segmentation.segments[0])
+        segs.extend(segmentation.segments[shown])
         con.print(f"   {entity}: {hmm.n_states_} primitives (BIC over K = {min(hmm.bic_)}.."
                   f"{max(hmm.bic_)})")
 
@@ -71,8 +74,8 @@ def demo(out: Path = typer.Option(Path("build/demo"), "-o", "--output",
     n_nodes = len(skill.structure["nodes"])
     con.print(f"   sequence graph: {n_nodes} nodes -> {out / 'skill'}")
     draw_sequence_graph(skill, out / "graph.png")
-    plot_segmentation(demos[0], segs, out / "segmentation.png",
-                      title=f"{demos[0].name}: DND-HMM primitives per entity")
+    plot_segmentation(demos[shown], segs, out / "segmentation.png",
+                      title=f"{demos[shown].name}: DND-HMM primitives per entity")
     con.print(f"[bold]3. replay[/] on {trials} new layouts")
     with tqdm(total=trials, unit="trial") as bar:
         summary = evaluate_skill(skill, trials, seed=10_000 + seed, workers=workers,
