@@ -211,7 +211,9 @@ class AttractorMP:
                                 force=r @ ((1.0 - self.mask_) * self.force_target_),
                                 selection=sel)
 
-    def _transition(self, h: float) -> np.ndarray:
+    def transition(self, h: float) -> np.ndarray:
+        """``Phi (2, 2)``: the exact map of ``(x - x_g, dx)`` over ``h`` seconds, per axis (the
+        same on every axis, in any coordinates the goal is held in)."""
         a, b = float(self.alpha), self.beta_
         return expm(np.array([[0.0, 1.0], [-a * b, -a]]) * h)
 
@@ -221,7 +223,7 @@ class AttractorMP:
         self._check_fitted()
         x = check_vector(x, self.n_dims_, "x")
         dx = check_vector(dx, self.n_dims_, "dx")
-        phi = self._transition(check_positive(dt, "dt"))
+        phi = self.transition(check_positive(dt, "dt"))
         g = self.goal_world(frame_pose)
         e = x - g
         return g + phi[0, 0] * e + phi[0, 1] * dx, phi[1, 0] * e + phi[1, 1] * dx
@@ -252,7 +254,7 @@ class AttractorMP:
         for k in range(n - 1):
             phi = cache.get(h[k])
             if phi is None:
-                phi = cache[h[k]] = self._transition(h[k])
+                phi = cache[h[k]] = self.transition(h[k])
             e = x - goals[k]
             x, v = goals[k] + phi[0, 0] * e + phi[0, 1] * v, phi[1, 0] * e + phi[1, 1] * v
             xs[k + 1], vs[k + 1] = x, v
