@@ -10,6 +10,11 @@ One correction round on one layout:
 3. the robot's own trajectory up to the halt, followed by the correction, becomes one new
    demonstration (:meth:`Demonstration.then`, ``meta["source"] = "correction"``) that is
    appended to the demo store (atomically: a crash mid-write leaves the earlier demos readable);
+   ``meta["robot_part"]`` records which exemplar each of the robot's visits replayed, so that
+   a re-segmentation labels the robot's part with the categories it executed (the robot knows
+   what it did; segmented afresh, its replay of an approach on a new layout came out as a
+   category of its own, and the FSA-IC learned to repeat the failed attempt as a separate
+   path instead of linking the correction to the node where the robot failed);
 4. every demonstration and correction is re-segmented and the structure rebuilt
    (``relearn(demos)``, e.g. :func:`lfdkit.structure.niekum.learn_niekum`).
 
@@ -25,7 +30,7 @@ from typing import Any
 from lfdkit.data.demonstration import TRUTH, Demonstration
 from lfdkit.data.segment import Segment
 from lfdkit.errors import LfdkitError
-from lfdkit.execute.fsa_replay import FSARollout, replay
+from lfdkit.execute.fsa_replay import FSARollout, _policy, replay
 from lfdkit.structure.skill import Skill
 
 __all__ = ["CorrectionRound", "correct_once", "correction_rounds"]
@@ -74,9 +79,33 @@ def correct_once(skill: Skill, world: Any, take_over: Callable[[], tuple[Demonst
     for key in ("task", "layout"):
         if key in correction.meta:
             meta[key] = correction.meta[key]
+    part = _robot_visits(r, skill)
+    if part is not None:
+        meta["robot_part"] = part
     robot = _annotate_robot_part(robot.copy(), skill)
     joined = robot.then(correction, **meta)
     return CorrectionRound(seed, r, joined, bool(ok))
+
+
+def _robot_visits(r: FSARollout, skill: Skill) -> dict[str, Any] | None:
+    """Where the robot's part came from: ``{"samples": n, "visits": [[start, end, arm, demo,
+    ex_start, ex_end], ...]}``, one row per visit, ``[start, end)`` its samples in the robot's
+    part and ``demo``, ``[ex_start, ex_end)`` the demo (position in the skill's training demos)
+    and samples of the exemplar it replayed. A re-segmentation gives each visit the category
+    that exemplar's samples get (:func:`lfdkit.structure.niekum.segment_niekum`). None when the
+    visits and the recorded segments do not line up."""
+    if r.demo is None or skill.kind not in ("fsa", "asm"):
+        return None
+    segs = r.demo.annotations.get("replay", [])
+    if len(segs) != len(r.exemplars) or not segs:
+        return None
+    policy, _ = _policy(skill)
+    rows = []
+    for s, (d, k) in zip(segs, r.exemplars, strict=True):
+        ex = policy.sequences_[d][k]
+        rows.append([int(s.start), int(s.end), str(s.arm), int(ex.demo), int(ex.start),
+                     int(ex.end)])
+    return {"samples": len(r.demo), "visits": rows}
 
 
 def _annotate_robot_part(robot: Demonstration, skill: Skill) -> Demonstration:

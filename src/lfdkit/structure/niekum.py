@@ -7,7 +7,9 @@
    consecutive segments relative to one object joined, as documented there), or the demos'
    ground truth (``segmenter="truth"``: an upper bound that isolates the structure from
    segmentation errors);
-2. coordinate-frame assignment of every motion category (inside the per-arm segmenter);
+2. coordinate-frame assignment of every motion category (inside the per-arm segmenter); the
+   robot's part of a correction takes the categories of the exemplars it replayed
+   (:func:`robot_parts`);
 3. exemplars (:func:`lfdkit.structure.exemplar.exemplars_from_demos`) and the structure:
    ``"fsa"`` (FSA with semantic splitting, "FSA-split"), ``"fsa-basic"`` (no splitting) or
    ``"asm"`` (associative skill memories). "FSA-IC" is ``"fsa"`` learned from demos plus
@@ -35,7 +37,7 @@ from lfdkit.segment.base import Segmentation
 from lfdkit.structure.learn_fsa import METHODS, learn_fsa
 from lfdkit.structure.skill import Skill
 
-__all__ = ["METHODS", "BPARHMM_DEFAULTS", "learn_niekum", "segment_niekum"]
+__all__ = ["METHODS", "BPARHMM_DEFAULTS", "learn_niekum", "robot_parts", "segment_niekum"]
 
 
 BPARHMM_DEFAULTS: dict[str, Any] = {"n_iter": 300, "n_chains": 4, "kappa": 50.0}
@@ -67,8 +69,44 @@ def segment_niekum(demos: Sequence[Demonstration], *, segmenter: str = "bparhmm"
         return _truth(demos)
     p = dict(BPARHMM_DEFAULTS if segmenter == "bparhmm" else {})
     p.update(params or {})
-    return PerArmSegmenter(method=segmenter, params=p, every=every,
-                           random_state=random_state).fit_segment(demos)
+    seg = PerArmSegmenter(method=segmenter, params=p, every=every,
+                          random_state=random_state).fit_segment(demos)
+    return robot_parts(demos, seg)
+
+
+def robot_parts(demos: Sequence[Demonstration], seg: Segmentation) -> Segmentation:
+    """``seg`` with the robot's part of every correction labelled with what the robot executed.
+
+    A correction (:mod:`lfdkit.execute.corrections`) starts with the robot's own replay up to
+    the halt; ``meta["robot_part"]`` names, per visit, its samples and the exemplar it replayed
+    (a demo before it, and that demo's samples). Each visit becomes one segment with the label
+    and frame that the new segmentation gives those samples of that demo (the segment overlapping
+    them most, of the visit's arm); the segments of the rest start at the correction. The
+    segmenter saw the whole demo, but the robot's part is not labelled by it: the robot knows
+    which primitives it ran, and the correction is then linked to the node where the robot
+    failed (as the truth annotations of :func:`lfdkit.execute.corrections.correct_once` do for
+    ``segmenter="truth"``). A demo whose record does not fit (a source demo missing or not
+    before it) is left as segmented."""
+    rows = [list(r) for r in seg.segments]
+    for i, d in enumerate(demos):
+        part = d.meta.get("robot_part") if isinstance(d.meta, dict) else None
+        if not part or not part.get("visits"):
+            continue
+        n = int(part["samples"])
+        new: list[Segment] | None = []
+        for a, b, arm, j, s, e in part["visits"]:
+            src = [x for x in rows[j] if x.arm == arm] if 0 <= j < i else []
+            if not src or not 0 <= a < b <= n or e > len(demos[j]):
+                new = None
+                break
+            best = max(src, key=lambda x: min(x.end, e) - max(x.start, s))
+            new.append(Segment(int(a), int(b), best.label, best.frame, arm=str(arm)))
+        if new is None or n > len(d) or new[-1].end != n:
+            continue
+        rest = [Segment(**{**x.__dict__, "start": max(x.start, n)}) for x in rows[i]
+                if x.end > n]
+        rows[i] = new + rest
+    return Segmentation(seg.method, list(seg.demos), rows, dict(seg.info))
 
 
 def learn_niekum(demos: Sequence[Demonstration], method: str = "fsa", *,
