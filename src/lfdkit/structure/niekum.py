@@ -46,7 +46,8 @@ chains, the best one kept per arm (:class:`lfdkit.segment.bparhmm.BPARHMM`): sin
 the table leg's right arm differ widely (Hamming distance to the annotations 0.36-0.72 over six
 seeds) and the kept chain's score ranks them well (the left arm's less so). FSA-split learned
 from 8 straight demos replayed 32 of 40 straight layouts with 4 chains, 29 of 40 with one
-(seeds 0-4, 8 layouts each)."""
+(seeds 0-4, 8 layouts each; measured before the gripper-jitter and frame refinements of
+:mod:`lfdkit.segment.arms`, which moved straight replays from 9/10 to 14/20)."""
 
 
 def _truth(demos: Sequence[Demonstration]) -> Segmentation:
