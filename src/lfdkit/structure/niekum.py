@@ -47,7 +47,7 @@ the table leg's right arm differ widely (Hamming distance to the annotations 0.3
 seeds) and the kept chain's score ranks them well (the left arm's less so). FSA-split learned
 from 8 straight demos replayed 32 of 40 straight layouts with 4 chains, 29 of 40 with one
 (seeds 0-4, 8 layouts each; measured before the gripper-jitter and frame refinements of
-:mod:`lfdkit.segment.arms`, which moved straight replays from 9/10 to 14/20)."""
+:mod:`lfdkit.segment.arms`: the README has the current figures)."""
 
 
 def _truth(demos: Sequence[Demonstration]) -> Segmentation:
