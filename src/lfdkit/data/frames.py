@@ -12,6 +12,7 @@ components ``v_r = (x vx + y vy) / r``, ``v_theta = (-y vx + x vy) / r``, ``v_h 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -109,6 +110,20 @@ def cartesian_to_cylindrical(p: np.ndarray) -> np.ndarray:
     if p.ndim == 2:
         theta = np.unwrap(theta)
     return np.stack([r, theta, p[..., 2]], axis=-1)
+
+
+def cylinder_axes(rotation: np.ndarray, local: np.ndarray,
+                  min_radius: float = 0.01) -> np.ndarray:
+    """The control axes ``(3, 3)`` (columns: radial, tangential, axial) of a cylindrical frame
+    with world rotation ``rotation`` at the local point ``local (3,)``: the frame's rotation
+    turned about its axis to the point's angle; the frame's own axes within ``min_radius`` of
+    the axis, where the angle is undefined."""
+    x, y = float(local[0]), float(local[1])
+    if math.hypot(x, y) < min_radius:
+        return rotation
+    th = math.atan2(y, x)
+    c, s = math.cos(th), math.sin(th)
+    return rotation @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def vectors_to_cylindrical(p: np.ndarray, v: np.ndarray) -> np.ndarray:

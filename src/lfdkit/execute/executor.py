@@ -27,6 +27,7 @@ import numpy as np
 
 from lfdkit.data import transforms as tf
 from lfdkit.data.demonstration import Demonstration
+from lfdkit.data.frames import cylinder_axes
 from lfdkit.execute.primitives import build_primitive, quat_mul
 from lfdkit.structure.sequence_graph import END, SequenceGraph
 from lfdkit.structure.skill import Skill, SkillError
@@ -184,12 +185,8 @@ def _converged(mps: dict, labels: dict[str, str], frames: dict, obs, x_ref: np.n
     if frame.cylindrical and ee is not None and not np.all(pos.attractor.mask_ == 1.0):
         # the control axes of a cylindrical frame are radial, tangential, axial at the hand
         R = _rotation_matrix(fp[3:] / np.linalg.norm(fp[3:]))
-        local = R.T @ (ee - fp[:3])
-        if np.hypot(local[0], local[1]) >= 0.01:
-            th = float(np.arctan2(local[1], local[0]))
-            Rc = R @ np.array([[np.cos(th), -np.sin(th), 0.0], [np.sin(th), np.cos(th), 0.0],
-                               [0.0, 0.0, 1.0]])
-            sel = (Rc * pos.attractor.mask_) @ Rc.T
+        Rc = cylinder_axes(R, R.T @ (ee - fp[:3]))
+        sel = (Rc * pos.attractor.mask_) @ Rc.T
     if float(np.linalg.norm(sel @ (goal - x_ref))) >= tol:
         return False
     if arrive_tol is not None and ee is not None and float(
@@ -271,21 +268,23 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
     x_ref, v_ref, q_ref = ee[:3].copy(), np.zeros(3), ee[3:].copy()
     success, reason, steps = False, "timeout", 0
     hand_moved = 0.0  # when the gripper last moved (or the node was entered)
+    # nodes whose position primitive controls every axis by position end at its goal
+    goal_nodes = {i for i, n in enumerate(graph.nodes_) if goal_ends and all(
+        m == "position" for m in mps["position"][n["position"]].attractor.modes_)}
     for steps in range(1, max_steps + 1):  # noqa: B007 - read after the loop
         now = float(obs.t) - t0
         if world.success():
             success, reason = True, None
             break
         x = features(obs)
-        pos_now = mps["position"][graph.nodes_[node]["position"]]
-        if goal_ends and all(m == "position" for m in pos_now.attractor.modes_):
+        course = (mps, graph.nodes_[node], frames, obs, x_ref, q_ref, now - hand_moved,
+                  end_tolerance, orientation_tolerance, hand_settle,
+                  np.asarray(obs.ee_pose[arm], dtype=float)[:3], arrive_tolerance)
+        done = None  # whether the node's primitives have run their course, once known
+        if node in goal_nodes:
             # a position attractor ends at its goal: then the classifier says where to go
-            if _converged(mps, graph.nodes_[node], frames, obs, x_ref, q_ref,
-                          now - hand_moved, end_tolerance, orientation_tolerance, hand_settle,
-                          np.asarray(obs.ee_pose[arm], dtype=float)[:3], arrive_tolerance):
-                nxt, prob = graph.choose(node, x)
-            else:
-                nxt, prob = node, 1.0
+            done = _converged(*course)
+            nxt, prob = graph.choose(node, x) if done else (node, 1.0)
         else:
             nxt, prob = graph.decide(node, x)
         if prob < undecided_probability:
@@ -300,10 +299,7 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
             pending = nxt
             # a node is left (or the task ended) only once its primitives have run their
             # course: every demonstrated transition came at a rest (module docstring)
-            converged = count >= confirm_steps and _converged(
-                mps, graph.nodes_[node], frames, obs, x_ref, q_ref, now - hand_moved,
-                end_tolerance, orientation_tolerance, hand_settle,
-                np.asarray(obs.ee_pose[arm], dtype=float)[:3], arrive_tolerance)
+            converged = count >= confirm_steps and (_converged(*course) if done is None else done)
             if count >= confirm_steps and converged:
                 if nxt == END:
                     success = bool(world.success())

@@ -36,6 +36,7 @@ from lfdkit.data.taskspace import project
 from lfdkit.errors import LfdkitError
 from lfdkit.primitives._common import SCHEMA_VERSION
 from lfdkit.primitives.attractor import AttractorMP
+from lfdkit.segment.baselines import EndpointHMM
 from lfdkit.segment.dnd_hmm import DNDHMM
 from lfdkit.segment.metrics import labels_from_segments
 from lfdkit.segment.zvc import tare_wrench
@@ -71,8 +72,6 @@ def learn_sequence_graph(demos: Sequence[Demonstration], *, task: str | None = N
     demos = list(demos)
     if not demos:
         raise LfdkitError("learn: no demonstrations")
-    from lfdkit.segment.baselines import EndpointHMM
-
     hmm_types = {"dnd": DNDHMM, "endpoint": EndpointHMM}
     if method not in hmm_types:
         raise LfdkitError(f"learn: unknown method {method!r}; use one of {sorted(hmm_types)}")

@@ -357,19 +357,23 @@ class SequenceGraph:
         clf = self.start_classifier_
         return int(clf.classes[int(np.argmax(clf.proba(self.standardise(x))[0]))])
 
+    def _node_input(self, node: int, x: np.ndarray) -> np.ndarray:
+        """Node ``node``'s standardised classifier input for the feature state ``x (d,)``,
+        clipped to the demonstrated range: a linear classifier must not extrapolate, and closer
+        to the goal than any demonstration came (the replay converges onto the mean goal; each
+        demo ended a few centimetres from it) reads as the closest demonstrated state."""
+        mu, sd = self.node_scaling_[node]
+        z = (self._expand(node, x) - mu) / sd
+        if node in self.node_range_:
+            lo, hi = self.node_range_[node]
+            z = np.clip(z, lo, hi)
+        return z
+
     def decide(self, node: int, x: np.ndarray) -> tuple[int, float]:
         """The node to be in next (``node`` itself, a successor or :data:`END`) and its
         probability, for the feature state ``x (d,)``."""
         clf = self.classifiers_[node]
-        mu, sd = self.node_scaling_[node]
-        z = (self._expand(node, x) - mu) / sd
-        if node in self.node_range_:
-            # a linear classifier must not extrapolate: closer to the goal than any
-            # demonstration came (the replay converges onto the mean goal; each demo ended a
-            # few centimetres from it) reads as the closest demonstrated state
-            lo, hi = self.node_range_[node]
-            z = np.clip(z, lo, hi)
-        p = clf.proba(z)[0]
+        p = clf.proba(self._node_input(node, x))[0]
         stay = np.flatnonzero(clf.classes == node)
         if stay.size == 0 or len(clf.classes) < 3:
             j = int(np.argmax(p))
@@ -395,11 +399,7 @@ class SequenceGraph:
         if len(succ) == 1:
             return succ[0], 1.0
         clf = self.classifiers_[node]
-        mu, sd = self.node_scaling_[node]
-        z = (self._expand(node, x) - mu) / sd
-        if node in self.node_range_:
-            lo, hi = self.node_range_[node]
-            z = np.clip(z, lo, hi)
+        z = self._node_input(node, x)
         keep = [k for k, c in enumerate(clf.classes) if int(c) in succ]
         if not keep:
             return succ[0], 1.0 / len(succ)

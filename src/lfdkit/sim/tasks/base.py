@@ -24,7 +24,7 @@ import mujoco
 import numpy as np
 
 from lfdkit.data import transforms as tf
-from lfdkit.data.frames import Frame
+from lfdkit.data.frames import Frame, cylinder_axes
 from lfdkit.errors import LfdkitError
 from lfdkit.sim import _pose
 from lfdkit.sim.control import ArmGroup, Gains, OperationalSpaceController, Target
@@ -295,7 +295,8 @@ class Task:
         vel = np.zeros(6) if command.velocity is None else np.asarray(command.velocity, float)
         tgt["vel"] = np.concatenate([R @ vel[:3], R @ vel[3:]])
         if fpose is not None and self._frames[command.frame].cylindrical:
-            R = self._cylinder_axes(fpose, R, command.arm)
+            # control and force act along the radius, tangent and axis at the hand
+            R = cylinder_axes(R, R.T @ (self._d.site_xpos[self._ee[command.arm]] - fpose[:3]))
         tgt["rot"] = R
         tgt["sel"] = command.selection
         f = np.zeros(6)
@@ -312,18 +313,6 @@ class Task:
         return self.observe()
 
     command = step
-
-    def _cylinder_axes(self, fpose: np.ndarray, R: np.ndarray, arm: str,
-                       min_radius: float = 0.01) -> np.ndarray:
-        """The control axes of a cylindrical frame at the end effector: radial, tangential and
-        axial (the frame's rotation turned about its axis to the hand's angle); the frame's own
-        axes within ``min_radius`` of the axis, where the angle is undefined."""
-        local = R.T @ (self._d.site_xpos[self._ee[arm]] - fpose[:3])
-        if math.hypot(local[0], local[1]) < min_radius:
-            return R
-        th = math.atan2(local[1], local[0])
-        c, s = math.cos(th), math.sin(th)
-        return R @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
     def _apply_gripper(self) -> None:
         m, d = self.model, self._d
