@@ -156,10 +156,10 @@ def _cylindrical_step(att, x: np.ndarray, v: np.ndarray, dt: float, frame_pose: 
     c = np.array([r, th, lx[2]])
     dc = np.array([(lx[0] * lv[0] + lx[1] * lv[1]) / r,
                    (lx[0] * lv[1] - lx[1] * lv[0]) / (r * r), lv[2]])
-    phi = att.transition(dt)
+    phi = att.transition(dt)    # (2, 2), or (3, 2, 2) with gains per (r, theta, h)
     e = c - np.array([rg, thg, g[2]])
-    c = np.array([rg, thg, g[2]]) + phi[0, 0] * e + phi[0, 1] * dc
-    dc = phi[1, 0] * e + phi[1, 1] * dc
+    c = np.array([rg, thg, g[2]]) + phi[..., 0, 0] * e + phi[..., 0, 1] * dc
+    dc = phi[..., 1, 0] * e + phi[..., 1, 1] * dc
     r, th = max(float(c[0]), 0.0), float(c[1])
     cs, sn = np.cos(th), np.sin(th)
     lx = np.array([r * cs, r * sn, c[2]])

@@ -15,8 +15,14 @@ acts on ``S (alpha (beta (x_g - x) - dx))`` and the force controller on the targ
 
 Learning: the goal is the demonstration's last position expressed in the frame at the
 last sample; the force target is the mean force over the demonstration, expressed in the frame,
-on the force axes (zero on position axes). The gains are not learned; ``beta = alpha / 4`` by
-default makes the attractor critically damped.
+on the force axes (zero on position axes). ``beta = alpha / 4`` by default makes the attractor
+critically damped.
+
+Gains per axis (beyond the paper): ``alpha`` may be one gain per axis of the frame, so that
+``ddx_F = alpha_i (beta_i (g_i - x_i) - dx_i)`` on frame axis ``i``. Each axis then converges at
+its own pace while the motion still ends, at rest, at the goal: a box lifted faster than it is
+carried over rises before it travels, as the teacher's did, instead of cutting the corner into
+the tower beside it. :func:`axis_rates` measures each axis's pace on demonstrated segments.
 
 Rollout integrates the attractor on all axes exactly (matrix exponential), the goal held
 between samples (zero-order hold of the frame's pose): a kinematic preview of the movement.
@@ -54,7 +60,7 @@ from lfdkit.primitives._common import (
     check_vector,
 )
 
-__all__ = ["MODES", "AttractorCommand", "AttractorMP"]
+__all__ = ["MODES", "AttractorCommand", "AttractorMP", "axis_rates"]
 
 MODES = ("position", "force")
 
@@ -78,8 +84,8 @@ class AttractorMP:
 
     Parameters
     ----------
-    alpha : gain ``alpha`` (1/s).
-    beta : gain ``beta`` (1/s); default ``alpha / 4`` (critically damped).
+    alpha : gain ``alpha`` (1/s), or one per axis of the frame (module docstring).
+    beta : gain ``beta`` (1/s), or one per axis; default ``alpha / 4`` (critically damped).
     frame : the :class:`lfdkit.data.frames.Frame` the goal is expressed in (None: world). It
         names the frame for the pipeline; its pose is passed to the methods as ``frame_pose``.
     modes : control mode per frame axis, "position" or "force"; default all "position".
@@ -92,7 +98,8 @@ class AttractorMP:
 
     _kind = "AttractorMP"
 
-    def __init__(self, alpha: float = 25.0, beta: float | None = None,
+    def __init__(self, alpha: float | tuple[float, ...] = 25.0,
+                 beta: float | tuple[float, ...] | None = None,
                  frame: Frame | None = None, modes: tuple[str, ...] | None = None) -> None:
         self.alpha = alpha
         self.beta = beta
@@ -101,12 +108,31 @@ class AttractorMP:
 
     # -- parameters -------------------------------------------------------------------------
     @property
-    def beta_(self) -> float:
-        return float(self.alpha) / 4.0 if self.beta is None else float(self.beta)
+    def per_axis(self) -> bool:
+        """Whether the gains differ per axis (given as sequences)."""
+        return np.ndim(self.alpha) > 0 or np.ndim(self.beta) > 0
+
+    @property
+    def beta_(self) -> float | np.ndarray:
+        if self.beta is None:
+            return np.asarray(self.alpha, dtype=float) / 4.0 if self.per_axis else (
+                float(self.alpha) / 4.0)
+        return np.asarray(self.beta, dtype=float) if self.per_axis else float(self.beta)
+
+    def _gains(self) -> tuple[Any, Any]:
+        """``(alpha, beta)``: floats, or arrays ``(n_dims,)`` with per-axis gains."""
+        if not self.per_axis:
+            return float(self.alpha), self.beta_
+        a = np.broadcast_to(np.asarray(self.alpha, dtype=float), (self.n_dims_,))
+        return a, np.broadcast_to(self.beta_, (self.n_dims_,))
 
     def _check_params(self, n_dims: int) -> tuple[str, ...]:
-        check_positive(self.alpha, "alpha")
-        check_positive(self.beta_, "beta")
+        for name, v in (("alpha", self.alpha), ("beta", self.beta_)):
+            arr = np.atleast_1d(np.asarray(v, dtype=float))
+            if arr.ndim != 1 or len(arr) not in (1, n_dims) or not np.all(np.isfinite(arr)) \
+                    or np.any(arr <= 0.0):
+                raise ValueError(f"{name} must be a positive finite number or one per axis "
+                                 f"({n_dims}), got {v!r}")
         if self.frame is not None and not isinstance(self.frame, Frame):
             raise ValueError(f"frame must be a lfdkit.data.frames.Frame or None, got "
                              f"{type(self.frame).__name__}")
@@ -196,12 +222,16 @@ class AttractorMP:
 
     # -- execution --------------------------------------------------------------------------
     def acceleration(self, x: Any, dx: Any, frame_pose: Any = None) -> np.ndarray:
-        """``alpha (beta (x_g - x) - dx)`` on all axes, ``(n_dims,)``."""
+        """``alpha (beta (x_g - x) - dx)`` on all axes, ``(n_dims,)`` (per-axis gains on the
+        frame's axes)."""
         self._check_fitted()
         x = check_vector(x, self.n_dims_, "x")
         dx = check_vector(dx, self.n_dims_, "dx")
-        a, b = float(self.alpha), self.beta_
-        return a * (b * (self.goal_world(frame_pose) - x) - dx)
+        a, b = self._gains()
+        if not self.per_axis:
+            return a * (b * (self.goal_world(frame_pose) - x) - dx)
+        _, r = self._frame(frame_pose)
+        return r @ (a * (b * (r.T @ (self.goal_world(frame_pose) - x)) - r.T @ dx))
 
     def command(self, x: Any, dx: Any, frame_pose: Any = None) -> AttractorCommand:
         """The hybrid force/position command for the current state (world frame)."""
@@ -213,9 +243,13 @@ class AttractorMP:
 
     def transition(self, h: float) -> np.ndarray:
         """``Phi (2, 2)``: the exact map of ``(x - x_g, dx)`` over ``h`` seconds, per axis (the
-        same on every axis, in any coordinates the goal is held in)."""
-        a, b = float(self.alpha), self.beta_
-        return expm(np.array([[0.0, 1.0], [-a * b, -a]]) * h)
+        same on every axis, in any coordinates the goal is held in); with per-axis gains
+        ``(n_dims, 2, 2)``, one per axis of the frame."""
+        a, b = self._gains()
+        if not self.per_axis:
+            return expm(np.array([[0.0, 1.0], [-a * b, -a]]) * h)
+        return np.stack([expm(np.array([[0.0, 1.0], [-ai * bi, -ai]]) * h)
+                         for ai, bi in zip(a, b, strict=True)])
 
     def step(self, x: Any, dx: Any, dt: float, frame_pose: Any = None
              ) -> tuple[np.ndarray, np.ndarray]:
@@ -225,6 +259,11 @@ class AttractorMP:
         dx = check_vector(dx, self.n_dims_, "dx")
         phi = self.transition(check_positive(dt, "dt"))
         g = self.goal_world(frame_pose)
+        if self.per_axis:   # in the frame's axes
+            _, r = self._frame(frame_pose)
+            e, v = r.T @ (x - g), r.T @ dx
+            return (g + r @ (phi[:, 0, 0] * e + phi[:, 0, 1] * v),
+                    r @ (phi[:, 1, 0] * e + phi[:, 1, 1] * v))
         e = x - g
         return g + phi[0, 0] * e + phi[0, 1] * dx, phi[1, 0] * e + phi[1, 1] * dx
 
@@ -255,15 +294,24 @@ class AttractorMP:
             phi = cache.get(h[k])
             if phi is None:
                 phi = cache[h[k]] = self.transition(h[k])
-            e = x - goals[k]
-            x, v = goals[k] + phi[0, 0] * e + phi[0, 1] * v, phi[1, 0] * e + phi[1, 1] * v
+            if phi.ndim == 3:   # per-axis gains, in the frame's axes
+                rk = r[k]
+                e, vl = rk.T @ (x - goals[k]), rk.T @ v
+                x = goals[k] + rk @ (phi[:, 0, 0] * e + phi[:, 0, 1] * vl)
+                v = rk @ (phi[:, 1, 0] * e + phi[:, 1, 1] * vl)
+            else:
+                e = x - goals[k]
+                x, v = goals[k] + phi[0, 0] * e + phi[0, 1] * v, phi[1, 0] * e + phi[1, 1] * v
             xs[k + 1], vs[k + 1] = x, v
         return (xs, vs) if return_velocity else xs
 
     # -- serialisation ----------------------------------------------------------------------
     def get_params(self) -> dict[str, Any]:
-        return {"alpha": float(self.alpha),
-                "beta": None if self.beta is None else float(self.beta),
+        def num(v):
+            return [float(a) for a in np.ravel(v)] if np.ndim(v) > 0 else float(v)
+
+        return {"alpha": num(self.alpha),
+                "beta": None if self.beta is None else num(self.beta),
                 "frame": None if self.frame is None else self.frame.to_dict(),
                 "modes": None if self.modes is None else [str(m) for m in self.modes]}
 
@@ -286,6 +334,9 @@ class AttractorMP:
                 p["frame"] = Frame.from_dict(p["frame"])
             if p.get("modes") is not None:
                 p["modes"] = tuple(p["modes"])
+            for key in ("alpha", "beta"):
+                if isinstance(p.get(key), (list, tuple)):
+                    p[key] = tuple(float(a) for a in p[key])
             obj = cls(**p)
             if "goal" in d:
                 goal = np.array(d["goal"], dtype=float)
@@ -302,3 +353,50 @@ class AttractorMP:
         except (KeyError, TypeError) as exc:
             raise ValueError(f"malformed serialised {cls._kind}: {exc!r}") from exc
         return obj
+
+
+def _rest_response(tau: np.ndarray) -> np.ndarray:
+    """``1 - (1 + tau) e^-tau``: a critically damped attractor's progress from rest."""
+    return 1.0 - (1.0 + tau) * np.exp(-tau)
+
+
+def axis_rates(trajectories: Any, *, min_travel: float = 0.02,
+               bounds: tuple[float, float] = (0.3, 30.0)) -> np.ndarray:
+    """Each axis's pace on demonstrated segments: ``omega_i`` (1/s), ``(n_dims,)``.
+
+    For axis ``i``, ``omega_i`` is the natural frequency whose critically damped step response
+    from rest, ``1 - (1 + omega t) e^(-omega t)``, best fits (least squares, each segment
+    weighted by its travel) the axis's progress ``(x_i(t) - x_i(0)) / (x_i(T) - x_i(0))`` over
+    the segments that travel at least ``min_travel`` on it; NaN where none does.
+    ``trajectories`` is a sequence of ``(t (n,), x (n, n_dims))``, in the frame's coordinates.
+    An attractor with ``alpha_i = 2 omega_i`` (and ``beta = alpha / 4``) converges on each axis
+    at the pace the segments did.
+    """
+    from scipy.optimize import minimize_scalar
+
+    data: list[tuple[np.ndarray, np.ndarray]] = []
+    for t, x in trajectories:
+        t, x = check_trajectory(t, x)
+        data.append((t - t[0], x))
+    if not data:
+        raise ValueError("axis_rates: no trajectories")
+    d = data[0][1].shape[1]
+    out = np.full(d, np.nan)
+    for i in range(d):
+        runs = []
+        for t, x in data:
+            if x.shape[1] != d:
+                raise ValueError(f"axis_rates: trajectories of {d} and {x.shape[1]} dims")
+            travel = float(x[-1, i] - x[0, i])
+            if abs(travel) >= min_travel:
+                runs.append((t, (x[:, i] - x[0, i]) / travel, abs(travel)))
+        if not runs:
+            continue
+
+        def loss(w: float, runs=runs) -> float:
+            return float(sum(wt * np.sum((u - _rest_response(w * t)) ** 2)
+                             for t, u, wt in runs))
+
+        out[i] = float(minimize_scalar(loss, bounds=bounds, method="bounded",
+                                       options={"xatol": 1e-4}).x)
+    return out

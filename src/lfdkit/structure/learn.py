@@ -35,7 +35,7 @@ from lfdkit.data.segment import Segment
 from lfdkit.data.taskspace import project
 from lfdkit.errors import LfdkitError
 from lfdkit.primitives._common import SCHEMA_VERSION
-from lfdkit.primitives.attractor import AttractorMP
+from lfdkit.primitives.attractor import AttractorMP, axis_rates
 from lfdkit.segment.baselines import EndpointHMM
 from lfdkit.segment.dnd_hmm import DNDHMM
 from lfdkit.segment.metrics import labels_from_segments
@@ -43,7 +43,7 @@ from lfdkit.segment.zvc import tare_wrench
 from lfdkit.structure.sequence_graph import SequenceGraph
 from lfdkit.structure.skill import Skill
 
-__all__ = ["ENTITIES", "learn_sequence_graph", "primitives_from_segments"]
+__all__ = ["ENTITIES", "attractor_gains", "learn_sequence_graph", "primitives_from_segments"]
 
 ENTITIES = ("position", "orientation", "hand")
 
@@ -53,6 +53,7 @@ def learn_sequence_graph(demos: Sequence[Demonstration], *, task: str | None = N
                          k_range: tuple[int, int] = (1, 15), n_states: dict[str, int] | None
                          = None, n_restarts: int = 3, classifier: str = "knn",
                          attractor_alpha: float = 6.0, orientation_rate: float = 3.0,
+                         axis_gains: bool = True, max_axis_ratio: float = 4.0,
                          close_below: float = 0.9, goal_from: str = "ends",
                          node_entities: Sequence[str] | None = ("position", "hand"),
                          random_state: int = 0, method: str = "dnd",
@@ -68,6 +69,11 @@ def learn_sequence_graph(demos: Sequence[Demonstration], *, task: str | None = N
     DND-HMM for the entities it names: each label becomes a primitive in its segments' frame,
     with the goal where they ended (:func:`primitives_from_segments`); a baseline segmenter's
     or a hand annotation's skill is learned this way.
+
+    With ``axis_gains`` (beyond the paper), each position primitive's attractor gets a gain per
+    axis of its frame (:func:`attractor_gains`): ``attractor_alpha`` sets the pace of its
+    slowest axis, the demonstrations the others' relative to it, so that a box the teacher
+    lifted before carrying it over is lifted first by the robot too.
     """
     demos = list(demos)
     if not demos:
@@ -100,6 +106,9 @@ def learn_sequence_graph(demos: Sequence[Demonstration], *, task: str | None = N
                 orientation_rate=orientation_rate, close_below=close_below, max_open=max_open)
             if entity == "position":
                 goals["position"].update(goal)
+                if axis_gains:
+                    _set_axis_gains(prims[entity], demos, segs, arm, attractor_alpha,
+                                    max_axis_ratio)
             info[entity] = {"entity": entity, "given": True,
                             "mps": [{"label": k, **{a: b for a, b in v.items()
                                                     if a in ("frame",)}}
@@ -147,6 +156,9 @@ def learn_sequence_graph(demos: Sequence[Demonstration], *, task: str | None = N
                 opening = 0.0 if target[0] < close_below * max_open else 1.0
                 prims[entity][mp["label"]] = {"type": "hand", "frame": "world",
                                               "opening": opening}
+        if entity == "position" and axis_gains:
+            _set_axis_gains(prims[entity], demos, seg.segments, arm, attractor_alpha,
+                            max_axis_ratio)
     graph = SequenceGraph(entities=ENTITIES, node_entities=node_entities,
                           classifier=classifier, random_state=random_state)
     mp_frames = {e: {lab: d["frame"] for lab, d in m.items()} for e, m in prims.items()}
@@ -158,6 +170,41 @@ def learn_sequence_graph(demos: Sequence[Demonstration], *, task: str | None = N
     skill = Skill("sequence_graph", task, arm, frame_objs, prims, graph.to_dict(), meta)
     skill.check()
     return skill
+
+
+def attractor_gains(demos: Sequence[Demonstration], segments: Sequence[Sequence[Segment]],
+                    label: str, frame: str, arm: str, *, alpha: float = 6.0,
+                    max_ratio: float = 4.0, min_travel: float = 0.02) -> list[float] | None:
+    """Per-axis gains ``alpha_i`` for the position primitive ``label`` in ``frame``: each
+    axis's pace on the label's segments (:func:`~lfdkit.primitives.attractor.axis_rates`, in
+    the frame's coordinates, cylindrical ones as ``(r, theta, h)``) relative to the slowest
+    axis's, times ``alpha``, capped at ``max_ratio * alpha``. An axis no segment travels
+    ``min_travel`` m on keeps ``alpha``. None when no axis travels that far."""
+    runs = []
+    for d, segs in zip(demos, segments, strict=True):
+        mine = [s for s in segs if str(s.label) == label and s.end - s.start >= 3]
+        if not mine:
+            continue
+        x = project(d, [frame]).position[arm][frame]
+        runs.extend((d.t[s.start:s.end], x[s.start:s.end]) for s in mine)
+    if not runs:
+        return None
+    rates = axis_rates(runs, min_travel=min_travel)
+    if not np.any(np.isfinite(rates)):
+        return None
+    ratio = np.clip(np.where(np.isfinite(rates), rates / np.nanmin(rates), 1.0), 1.0, max_ratio)
+    return [float(alpha * r) for r in ratio]
+
+
+def _set_axis_gains(prims: dict[str, dict], demos, segments, arm: str, alpha: float,
+                    max_ratio: float) -> None:
+    """Give each position primitive of ``prims`` its :func:`attractor_gains`, in place."""
+    for lab, p in prims.items():
+        gains = attractor_gains(demos, segments, lab, p["frame"], arm, alpha=alpha,
+                                max_ratio=max_ratio)
+        if gains is not None:
+            p["attractor"]["params"]["alpha"] = gains
+            AttractorMP.from_dict(p["attractor"])  # validates
 
 
 def primitives_from_segments(demos: Sequence[Demonstration], segments: Sequence[Sequence[Segment]],
