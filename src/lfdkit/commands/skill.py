@@ -26,6 +26,10 @@ def learn(file: Path = typer.Argument(..., help="HDF5 demo file."),
           segmenter: str = typer.Option("bparhmm", "--segmenter",
                                         help="fsa/asm: bparhmm (per arm) or truth."),
           iters: int = typer.Option(None, "--iters", help="fsa/asm: BP-AR-HMM iterations."),
+          axis_gains: bool = typer.Option(True, "--axis-gains/--no-axis-gains",
+                                          help="dnd/endpoint: attractor gains per axis, "
+                                               "from the demos' pace (off: the paper's one "
+                                               "gain)."),
           seed: int = typer.Option(0, "--seed")) -> None:
     """Learn a skill from the demonstrations in FILE."""
     from rich.console import Console
@@ -58,7 +62,8 @@ def learn(file: Path = typer.Argument(..., help="HDF5 demo file."),
     with con.status(f"learning from {len(demos)} demos ({method.upper()} HMM per entity, BIC)..."):
         skill = learn_sequence_graph(list(demos), k_range=(1, k_max), n_states=n_states,
                                      n_restarts=restarts, classifier=classifier, method=method,
-                                     random_state=seed, progress=report)
+                                     axis_gains=axis_gains, random_state=seed,
+                                     progress=report)
     skill.save(out)
     g = skill.structure
     typer.echo(f"learned {skill.task}: {len(g['nodes'])} nodes, "
