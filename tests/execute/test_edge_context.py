@@ -105,3 +105,80 @@ def test_a_node_visited_twice_goes_on_by_where_it_came_from():
         assert r.success, (seed, r.reason, r.node_sequence(), reached)
         # without the context the graph cannot do the task: it reaches a's mean height
         assert not runs[False][0].success
+
+
+REVISIT = ["x", "a", "b", "y", "a", "b", "z"]
+"""b is entered from a twice: the first time it goes on to y, the second to z."""
+
+
+class Revisits(ThreeGoals):
+    def reset(self, seed):
+        rng = np.random.default_rng(seed)
+        self.objects = {}
+        while len(self.objects) < 5:   # goals at least 12 cm apart
+            p = np.r_[rng.uniform(-0.4, 0.4, 2), 0.0]
+            if all(np.linalg.norm(p - o[:3]) > 0.12 for o in self.objects.values()):
+                self.objects["xabyz"[len(self.objects)]] = np.r_[p, 1.0, 0, 0, 0]
+        self.x = np.r_[0.0, 0.0, 0.4] + rng.normal(0, 0.03, 3)
+        self.t, self.reached = 0.0, []
+        return self.observe()
+
+    def step(self, cmd):
+        frame = self.objects[cmd.frame]
+        target = tf.compose(frame, np.asarray(cmd.pose))[:3]
+        self.x = self.x + (target - self.x) * min(1.0, 20 * self.dt)
+        self.t += self.dt
+        k = len(self.reached)
+        if k < len(REVISIT) and np.linalg.norm(self.x - self.goal(REVISIT[k])) < 0.015:
+            self.reached.append(REVISIT[k])
+        return self.observe()
+
+    def success(self):
+        return self.reached == REVISIT
+
+
+def _teach_revisits(seed):
+    w = Revisits()
+    w.reset(seed)
+    rng = np.random.default_rng(seed + 100)
+    pos, parts, segs, start = w.x.copy(), [], [], 0
+    for k in REVISIT:
+        n = int(rng.uniform(0.8, 1.2) / w.dt)
+        move = minimum_jerk(pos, w.goal(k), n)
+        seg = np.concatenate([move, np.tile(move[-1], (int(0.4 / w.dt), 1))])
+        segs.append(Segment(start, start + len(seg), f"reach {k}", k, entity="position",
+                            arm="right"))
+        parts.append(seg)
+        start += len(seg)
+        pos = move[-1]
+    p = np.concatenate(parts) + rng.normal(0, 1e-4, (start, 3))
+    ch = {"ee_pose/right": np.c_[p, np.tile(DOWN, (start, 1))],
+          "gripper/right": np.ones(start), "wrench/right": np.zeros((start, 6))}
+    for k, o in w.objects.items():
+        ch[f"objects/{k}"] = np.tile(o, (start, 1))
+    return Demonstration.from_arrays(np.arange(start) * w.dt, ch, seed=seed, task="revisits",
+                                     source="teacher", name=f"demo_{seed}"), segs
+
+
+def test_two_predecessors_tell_apart_visits_one_predecessor_cannot():
+    taught = [_teach_revisits(s) for s in range(3)]
+    demos = [d for d, _ in taught]
+    hand = [[Segment(0, len(d), "open", None, entity="hand", arm="right")] for d in demos]
+    ori = [[Segment(0, len(d), "down", "world", entity="orientation", arm="right")]
+           for d in demos]
+    skill = learn_sequence_graph(demos, segments={"position": [s for _, s in taught],
+                                                  "orientation": ori, "hand": hand})
+    g = SequenceGraph.from_dict(skill.structure)
+    x, a, b, y, z = (next(i for i, n in enumerate(g.nodes_) if n["position"] == f"reach {k}")
+                     for k in "xabyz")
+    assert g.edge_next_[(a, b)] == {y, z}
+    assert g.history_next_[(x, a, b)] == {y} and g.history_next_[(y, a, b)] == {z}
+    feat = np.zeros(len(g.mean_))
+    assert g.choose(b, feat, a, x)[0] == y and g.choose(b, feat, a, y)[0] == z
+    # a history the demonstrations never saw backs off to the predecessor's successors
+    assert g.choose(b, feat, a, b)[0] in (y, z)
+    for seed in range(300, 303):
+        w = Revisits()
+        w.reset(seed)
+        r = execute(skill, w)
+        assert r.success, (seed, r.reason, r.node_sequence(), w.reached)

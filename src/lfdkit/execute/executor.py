@@ -277,7 +277,7 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
 
     observations = [obs]
     node = graph.start(features(obs))
-    prev = START
+    prev = before = START   # the node before the current one, and the one before that
     active, labels = visit(prev, node)
     t0 = float(obs.t)
     nodes = [(node, 0.0)]
@@ -305,8 +305,8 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
         if node in goal_nodes:
             # a position attractor ends at its goal: then the classifier says where to go
             done = _converged(*course)
-            nxt, prob = graph.choose(node, x, prev if edge_goals else None) if done else (
-                node, 1.0)
+            nxt, prob = graph.choose(node, x, prev if edge_goals else None,
+                                     before if edge_goals else None) if done else (node, 1.0)
         else:
             nxt, prob = graph.decide(node, x)
         if prob < undecided_probability:
@@ -328,7 +328,7 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
                     reason = None if success else "ended without success"
                     break
                 active, labels = visit(node, nxt)
-                prev, node, entered, pending, count = node, nxt, now, None, 0
+                before, prev, node, entered, pending, count = prev, node, nxt, now, None, 0
                 hand_moved = now
                 nodes.append((node, now))
                 ee = np.asarray(obs.ee_pose[arm], dtype=float)

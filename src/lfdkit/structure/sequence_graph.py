@@ -36,8 +36,14 @@ attractors reached along one line). Its own frame cannot tell the visits apart, 
 also keeps, per edge ``(predecessor, node)``: where the demonstrations' visits of the node
 from that predecessor ended (``edge_goals_``, in its position primitive's frame), the
 orientation primitive active longest in them (``edge_primitives_``) and the nodes they went on
-to (``edge_next_``). The executor runs a visit with them (``execute(edge_goals=False)``: the
-plain graph).
+to (``edge_next_``). One predecessor is not always enough to tell where to go on: in box
+stacking (demo seed 2) the hand comes over the red box from over the green one twice, to pick
+the red box up and, once the blue box is stacked on it, to end; the node before the
+predecessor tells them apart. So the graph also keeps the successors after
+each pair of predecessors (``history_next_``, keys ``(before, prev, node)``); the executor
+asks with the longest history the demonstrations saw, backing off to one predecessor, then to
+none (a loop run more often than demonstrated still finds its successors). The executor runs a
+visit with them (``execute(edge_goals=False)``: the plain graph).
 """
 
 from __future__ import annotations
@@ -264,6 +270,7 @@ class SequenceGraph:
         self.scale_ = np.where(allx.std(axis=0) > 1e-9, allx.std(axis=0), 1.0)
         self.edges_: dict[tuple[int, int], int] = {}
         self.edge_next_: dict[tuple[int, int], set[int]] = {}
+        self.history_next_: dict[tuple[int, int, int], set[int]] = {}
         self.start_nodes_ = [runs[0][0] for runs in self.visits_]
         self.max_visit_: dict[int, float] = {}
         samples: dict[int, tuple[list, list]] = {i: ([], []) for i in range(len(self.nodes_))}
@@ -275,6 +282,10 @@ class SequenceGraph:
                 self.edges_[(node, nxt)] = self.edges_.get((node, nxt), 0) + 1
                 self.edge_next_.setdefault((runs[k - 1][0] if k else START, node),
                                            set()).add(nxt)
+                if k:
+                    before = runs[k - 2][0] if k > 1 else START
+                    self.history_next_.setdefault((before, runs[k - 1][0], node),
+                                                  set()).add(nxt)
                 dur = float(demo.t[b - 1] - demo.t[a])
                 self.max_visit_[node] = max(self.max_visit_.get(node, 0.0), dur)
                 # the teacher moved on once at rest: label the final rest (and at least the
@@ -424,7 +435,8 @@ class SequenceGraph:
         j = int(np.argmax(q))
         return int(clf.classes[j]), 1.0 - p_stay
 
-    def choose(self, node: int, x: np.ndarray, prev: int | None = None) -> tuple[int, float]:
+    def choose(self, node: int, x: np.ndarray, prev: int | None = None,
+               before: int | None = None) -> tuple[int, float]:
         """The successor of ``node`` (a node or :data:`END`, never ``node`` itself) for the
         feature state ``x (d,)`` and its probability among the successors: what the executor
         asks once a node's primitives have run their course (see
@@ -432,9 +444,15 @@ class SequenceGraph:
         node ``prev`` the visit came from, the successors are those the demonstrations went
         on to after that same pair, when they did: a node can mean two places in a task (the
         hand over the green box before it picks it, and again after it has stacked it on the
-        yellow one), and its own frame cannot tell them apart."""
+        yellow one), and its own frame cannot tell them apart. Given also the node ``before``
+        ``prev``, those after the same three nodes, when the demonstrations saw them (module
+        docstring)."""
         succ = [j for j in self.successors(node) if j != node]
-        seen = self.edge_next_.get((prev, node)) if prev is not None else None
+        seen = None
+        if prev is not None and before is not None:
+            seen = self.history_next_.get((before, prev, node))
+        if not seen and prev is not None:
+            seen = self.edge_next_.get((prev, node))
         if seen:
             succ = [j for j in succ if j in seen] or succ
         if not succ:
@@ -480,6 +498,8 @@ class SequenceGraph:
             "edge_primitives": [[i, j, m] for (i, j), m in
                                 sorted(self.edge_primitives_.items())],
             "edge_next": [[i, j, sorted(v)] for (i, j), v in sorted(self.edge_next_.items())],
+            "history_next": [[h, i, j, sorted(v)]
+                             for (h, i, j), v in sorted(self.history_next_.items())],
             "cylindrical_nodes": sorted(self.cylindrical_nodes_),
             "node_scaling": {str(k): [m.copy(), v.copy()] for k, (m, v) in
                              self.node_scaling_.items()},
@@ -511,6 +531,8 @@ class SequenceGraph:
                               for i, j, m in d.get("edge_primitives", [])}
         g.edge_next_ = {(int(i), int(j)): {int(x) for x in v}
                         for i, j, v in d.get("edge_next", [])}
+        g.history_next_ = {(int(h), int(i), int(j)): {int(x) for x in v}
+                           for h, i, j, v in d.get("history_next", [])}
         g.cylindrical_nodes_ = {int(k) for k in d.get("cylindrical_nodes", [])}
         g.node_scaling_ = {int(k): (np.asarray(m, dtype=float), np.asarray(v, dtype=float))
                            for k, (m, v) in d["node_scaling"].items()}
