@@ -16,7 +16,7 @@ from lfdkit.data.synthetic import minimum_jerk
 from lfdkit.execute import execute
 from lfdkit.structure import SequenceGraph
 from lfdkit.structure.learn import learn_sequence_graph
-from lfdkit.structure.sequence_graph import START
+from lfdkit.structure.sequence_graph import START, reduce_history
 
 PLAN = [("a", 0.0), ("b", 0.0), ("a", 0.08), ("c", 0.0)]
 """(object, extra height over its offset): the second visit of a ends 8 cm higher."""
@@ -160,7 +160,7 @@ def _teach_revisits(seed):
                                      source="teacher", name=f"demo_{seed}"), segs
 
 
-def test_two_predecessors_tell_apart_visits_one_predecessor_cannot():
+def test_the_path_taken_tells_apart_visits_one_predecessor_cannot():
     taught = [_teach_revisits(s) for s in range(3)]
     demos = [d for d, _ in taught]
     hand = [[Segment(0, len(d), "open", None, entity="hand", arm="right")] for d in demos]
@@ -172,13 +172,30 @@ def test_two_predecessors_tell_apart_visits_one_predecessor_cannot():
     x, a, b, y, z = (next(i for i, n in enumerate(g.nodes_) if n["position"] == f"reach {k}")
                      for k in "xabyz")
     assert g.edge_next_[(a, b)] == {y, z}
-    assert g.history_next_[(x, a, b)] == {y} and g.history_next_[(y, a, b)] == {z}
+    first, second = (START, x, a, b), (START, x, a, b, y, a, b)
+    assert g.history_next_[first] == {y} and g.history_next_[second] == {z}
     feat = np.zeros(len(g.mean_))
-    assert g.choose(b, feat, a, x)[0] == y and g.choose(b, feat, a, y)[0] == z
-    # a history the demonstrations never saw backs off to the predecessor's successors
-    assert g.choose(b, feat, a, b)[0] in (y, z)
+    assert g.choose(b, feat, a, first)[0] == y and g.choose(b, feat, a, second)[0] == z
+    # a path the demonstrations never took backs off to the longest end of it they took
+    assert g.choose(b, feat, a, (START, z, y, a, b))[0] == z
+    assert g.choose(b, feat, a, (START, z, a, b))[0] in (y, z)
     for seed in range(300, 303):
         w = Revisits()
         w.reset(seed)
         r = execute(skill, w)
         assert r.success, (seed, r.reason, r.node_sequence(), w.reached)
+
+
+def test_reduce_history_collapses_a_loop_run_again_and_nothing_else():
+    # a loop (1 2 3) run once, twice, five times: the same path from the second run on
+    once = reduce_history([START, 0, 1, 2, 3])
+    runs = [reduce_history([START, 0, *[1, 2, 3] * n]) for n in (2, 3, 5)]
+    assert once == (START, 0, 1, 2, 3) and all(r == (START, 0, 1, 2, 3) for r in runs)
+    # node by node, as the executor builds it, gives the same
+    p = (START,)
+    for node in [0, *[1, 2, 3] * 4, 4]:
+        p = reduce_history([*p, node])
+    assert p == (START, 0, 1, 2, 3, 4)
+    # stages that differ are kept: box stacking's hand over the green box three times
+    stages = [START, 0, 1, 2, 0, 3, 4, 0, 5]
+    assert reduce_history(stages) == tuple(stages)

@@ -30,7 +30,7 @@ from lfdkit.data import transforms as tf
 from lfdkit.data.demonstration import Demonstration
 from lfdkit.data.frames import cylinder_axes
 from lfdkit.execute.primitives import PositionMP, build_primitive, quat_mul
-from lfdkit.structure.sequence_graph import END, START, SequenceGraph
+from lfdkit.structure.sequence_graph import END, START, SequenceGraph, reduce_history
 from lfdkit.structure.skill import Skill, SkillError
 
 __all__ = ["REASONS", "Command", "Rollout", "World", "execute"]
@@ -277,7 +277,8 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
 
     observations = [obs]
     node = graph.start(features(obs))
-    prev = before = START   # the node before the current one, and the one before that
+    prev = START
+    path = (START, node)    # the path the run took (loops run again collapsed)
     active, labels = visit(prev, node)
     t0 = float(obs.t)
     nodes = [(node, 0.0)]
@@ -306,7 +307,7 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
             # a position attractor ends at its goal: then the classifier says where to go
             done = _converged(*course)
             nxt, prob = graph.choose(node, x, prev if edge_goals else None,
-                                     before if edge_goals else None) if done else (node, 1.0)
+                                     path if edge_goals else None) if done else (node, 1.0)
         else:
             nxt, prob = graph.decide(node, x)
         if prob < undecided_probability:
@@ -328,7 +329,8 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
                     reason = None if success else "ended without success"
                     break
                 active, labels = visit(node, nxt)
-                before, prev, node, entered, pending, count = prev, node, nxt, now, None, 0
+                prev, node, entered, pending, count = node, nxt, now, None, 0
+                path = reduce_history([*path, node])
                 hand_moved = now
                 nodes.append((node, now))
                 ee = np.asarray(obs.ee_pose[arm], dtype=float)

@@ -37,12 +37,16 @@ also keeps, per edge ``(predecessor, node)``: where the demonstrations' visits o
 from that predecessor ended (``edge_goals_``, in its position primitive's frame), the
 orientation primitive active longest in them (``edge_primitives_``) and the nodes they went on
 to (``edge_next_``). One predecessor is not always enough to tell where to go on: in box
-stacking (demo seed 2) the hand comes over the red box from over the green one twice, to pick
-the red box up and, once the blue box is stacked on it, to end; the node before the
-predecessor tells them apart. So the graph also keeps the successors after
-each pair of predecessors (``history_next_``, keys ``(before, prev, node)``); the executor
-asks with the longest history the demonstrations saw, backing off to one predecessor, then to
-none (a loop run more often than demonstrated still finds its successors). The executor runs a
+stacking (demo seed 2) the hand comes over the red box from over the green one both to pick
+the red box up and, once the blue box is stacked on it, to end; with demo seed 3 the stages
+differ only three nodes back. So the graph also keeps the successors after each *path* the
+demonstrations took to a node (``history_next_``), with every loop run again collapsed to one
+run (:func:`reduce_history`: a path ``... X X`` becomes ``... X``). The paths of a task's
+stages differ; the paths of a loop's runs, after the first, are the same, so a light bulb
+that needs more unscrew cycles than any demonstration showed still finds both of the turn's
+successors (release, to turn again, or pull out), and its classifier chooses. The executor
+asks with the path its run took, backing off to the longest end of it the demonstrations
+took, then to one predecessor, then to none. The executor runs a
 visit with them (``execute(edge_goals=False)``: the plain graph).
 """
 
@@ -61,7 +65,7 @@ from lfdkit.data.taskspace import project
 from lfdkit.errors import LfdkitError
 from lfdkit.segment.zvc import entity_signals, tare_wrench
 
-__all__ = ["CLASSIFIERS", "END", "START", "SequenceGraph", "state_features"]
+__all__ = ["CLASSIFIERS", "END", "START", "SequenceGraph", "reduce_history", "state_features"]
 
 END = -1
 """The pseudo-node a transition classifier predicts when the task is done."""
@@ -153,6 +157,27 @@ def _cartesian(rth: np.ndarray) -> np.ndarray:
     """Cylindrical ``(r, theta, h)`` rows ``(n, 3)`` as Cartesian ``(x, y, h)``."""
     r, th, h = rth[:, 0], rth[:, 1], rth[:, 2]
     return np.stack([r * np.cos(th), r * np.sin(th), h], axis=1)
+
+
+def reduce_history(path: Sequence[int]) -> tuple[int, ...]:
+    """``path`` with its end's repeats collapsed: while the path ends with a run of nodes
+    ``X`` repeated (``... X X``), the second ``X`` goes. Applied after each node added, the
+    path never holds a repeat: a loop run ``n`` times reads as if it had run once (module
+    docstring).
+
+    >>> reduce_history([0, 1, 2, 3, 1, 2, 3])
+    (0, 1, 2, 3)
+    """
+    p = list(path)
+    changed = True
+    while changed:
+        changed = False
+        for n in range(1, len(p) // 2 + 1):
+            if p[-2 * n:-n] == p[-n:]:
+                del p[-n:]
+                changed = True
+                break
+    return tuple(p)
 
 
 class SequenceGraph:
@@ -270,22 +295,21 @@ class SequenceGraph:
         self.scale_ = np.where(allx.std(axis=0) > 1e-9, allx.std(axis=0), 1.0)
         self.edges_: dict[tuple[int, int], int] = {}
         self.edge_next_: dict[tuple[int, int], set[int]] = {}
-        self.history_next_: dict[tuple[int, int, int], set[int]] = {}
+        self.history_next_: dict[tuple[int, ...], set[int]] = {}
         self.start_nodes_ = [runs[0][0] for runs in self.visits_]
         self.max_visit_: dict[int, float] = {}
         samples: dict[int, tuple[list, list]] = {i: ([], []) for i in range(len(self.nodes_))}
         for demo, runs, x in zip(demos, self.visits_, feats, strict=True):
             xs = x
             moving = _moving(demo, arm)
+            path: tuple[int, ...] = ()
             for k, (node, a, b) in enumerate(runs):
                 nxt = runs[k + 1][0] if k + 1 < len(runs) else END
                 self.edges_[(node, nxt)] = self.edges_.get((node, nxt), 0) + 1
                 self.edge_next_.setdefault((runs[k - 1][0] if k else START, node),
                                            set()).add(nxt)
-                if k:
-                    before = runs[k - 2][0] if k > 1 else START
-                    self.history_next_.setdefault((before, runs[k - 1][0], node),
-                                                  set()).add(nxt)
+                path = reduce_history([*path, node]) if k else (START, node)
+                self.history_next_.setdefault(path, set()).add(nxt)
                 dur = float(demo.t[b - 1] - demo.t[a])
                 self.max_visit_[node] = max(self.max_visit_.get(node, 0.0), dur)
                 # the teacher moved on once at rest: label the final rest (and at least the
@@ -435,8 +459,21 @@ class SequenceGraph:
         j = int(np.argmax(q))
         return int(clf.classes[j]), 1.0 - p_stay
 
+    def _after_path(self, path: tuple[int, ...]) -> set[int] | None:
+        """The successors after the demonstrations' paths that end with the longest end of
+        ``path`` (at least its last two nodes) any of them ends with; None when none does."""
+        hit = self.history_next_.get(path)
+        if hit:
+            return hit
+        for n in range(len(path) - 1, 1, -1):
+            end = path[-n:]
+            found = [v for p, v in self.history_next_.items() if p[-n:] == end]
+            if found:
+                return set().union(*found)
+        return None
+
     def choose(self, node: int, x: np.ndarray, prev: int | None = None,
-               before: int | None = None) -> tuple[int, float]:
+               path: Sequence[int] | None = None) -> tuple[int, float]:
         """The successor of ``node`` (a node or :data:`END`, never ``node`` itself) for the
         feature state ``x (d,)`` and its probability among the successors: what the executor
         asks once a node's primitives have run their course (see
@@ -444,13 +481,11 @@ class SequenceGraph:
         node ``prev`` the visit came from, the successors are those the demonstrations went
         on to after that same pair, when they did: a node can mean two places in a task (the
         hand over the green box before it picks it, and again after it has stacked it on the
-        yellow one), and its own frame cannot tell them apart. Given also the node ``before``
-        ``prev``, those after the same three nodes, when the demonstrations saw them (module
-        docstring)."""
+        yellow one), and its own frame cannot tell them apart. Given the ``path`` the run took
+        (:func:`reduce_history` of ``START`` and the nodes visited, ``node`` last), those after
+        the longest end of it the demonstrations' paths ended with (module docstring)."""
         succ = [j for j in self.successors(node) if j != node]
-        seen = None
-        if prev is not None and before is not None:
-            seen = self.history_next_.get((before, prev, node))
+        seen = self._after_path(tuple(path)) if path else None
         if not seen and prev is not None:
             seen = self.edge_next_.get((prev, node))
         if seen:
@@ -498,8 +533,8 @@ class SequenceGraph:
             "edge_primitives": [[i, j, m] for (i, j), m in
                                 sorted(self.edge_primitives_.items())],
             "edge_next": [[i, j, sorted(v)] for (i, j), v in sorted(self.edge_next_.items())],
-            "history_next": [[h, i, j, sorted(v)]
-                             for (h, i, j), v in sorted(self.history_next_.items())],
+            "history_next": [[list(p), sorted(v)]
+                             for p, v in sorted(self.history_next_.items())],
             "cylindrical_nodes": sorted(self.cylindrical_nodes_),
             "node_scaling": {str(k): [m.copy(), v.copy()] for k, (m, v) in
                              self.node_scaling_.items()},
@@ -531,8 +566,8 @@ class SequenceGraph:
                               for i, j, m in d.get("edge_primitives", [])}
         g.edge_next_ = {(int(i), int(j)): {int(x) for x in v}
                         for i, j, v in d.get("edge_next", [])}
-        g.history_next_ = {(int(h), int(i), int(j)): {int(x) for x in v}
-                           for h, i, j, v in d.get("history_next", [])}
+        g.history_next_ = {tuple(int(n) for n in p): {int(x) for x in v}
+                           for p, v in d.get("history_next", [])}
         g.cylindrical_nodes_ = {int(k) for k in d.get("cylindrical_nodes", [])}
         g.node_scaling_ = {int(k): (np.asarray(m, dtype=float), np.asarray(v, dtype=float))
                            for k, (m, v) in d["node_scaling"].items()}
