@@ -349,3 +349,45 @@ def test_force_control_starts_where_the_demonstrated_push_started():
     first = forced.index(True)
     assert not any(forced[:first]) and all(forced[first:])
     assert abs(first - (n - 15 - n1)) <= 1
+
+
+class SlidingBoxWorld(BoxWorld):
+    """The box slides (and turns) by itself once, ``after`` steps into the replay."""
+
+    def __init__(self, box, moved, after):
+        super().__init__(box)
+        self.moved, self.after = np.asarray(moved, dtype=float), after
+
+    def step(self, cmd):
+        if len(self.commands) == self.after:
+            self.box = self.moved.copy()
+        return super().step(cmd)
+
+
+@pytest.mark.parametrize("follow", [True, False])
+def test_an_open_hand_follows_its_frame_moving_during_the_primitive(fsa, follow):
+    box = box_pose(0.45, 0.0, 0.3)
+    moved = box_pose(0.48, 0.03, 0.4)            # 4 cm and 6 degrees, 10 steps in
+    world = SlidingBoxWorld(box, moved, after=10)
+    r = replay(fsa, world, command_type=Command, follow_frame=follow)
+    seg = r.demo.annotations["replay"][0]
+    reached = r.demo.channels["ee_pose/right"][seg.end - 1]
+    want = tf.compose(moved if follow else box, OFFSET)   # follows only when asked
+    assert np.linalg.norm(reached[:3] - want[:3]) < 0.005
+    assert np.degrees(tf.as_rotation(tf.relative(want, reached)).magnitude()) < 1.0
+    # the start of the primitive is continuous: the first command is next to the start pose
+    assert np.linalg.norm(np.asarray(world.commands[0].pose)[:3] - START[:3]) < 0.02
+
+
+def test_a_closed_hand_does_not_chase_the_frame_it_moves(fsa):
+    # the lift is in the torso frame (never followed); the reach is open: a box moved while
+    # the hand is closed (the lift's steps) changes no command
+    box = box_pose(0.45, 0.0, 0.3)
+    world = SlidingBoxWorld(box, box_pose(0.6, 0.1, 0.0), after=10_000)
+    r = replay(fsa, world, command_type=Command)
+    n_reach = r.demo.annotations["replay"][0].end
+    world2 = SlidingBoxWorld(box, box_pose(0.6, 0.1, 0.0), after=n_reach + 2)
+    r2 = replay(fsa, world2, command_type=Command)
+    a = np.array([c.pose for c in world.commands])
+    b = np.array([c.pose for c in world2.commands])
+    assert r.success and r2.success and a.shape == b.shape and np.allclose(a, b)

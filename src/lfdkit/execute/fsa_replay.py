@@ -22,7 +22,13 @@ At each node:
    gripper opening profile (time-scaled to the plan's duration; closing or opening by default,
    see ``gripper`` in :func:`replay`); only the exemplar's arm is commanded, so the other
    holds; then the last pose is held until the hand is there (``settle_tolerance``,
-   ``settle_angle``, at most ``settle_seconds``);
+   ``settle_angle``, at most ``settle_seconds``). While the hand is commanded open it holds
+   nothing, so a frame that moves then moves by itself (a leg dropped by the release that
+   starts the primitive, settling on the table): the goal follows it, moved and turned as the
+   frame has since the plan, blended in along the plan (``(k + 1) / n`` of it at step ``k``
+   of ``n``: the start stays where the arm is), as a DMP's goal may move during its
+   rollout; a closed hand may be moving its frame itself (a wrist screwing the leg it holds),
+   and its goal stays as planned;
 4. classify the transition on the observation reached (:meth:`FSA.next_node`).
 
 It stops at END (success = ``world.success()``), when ``max_seconds`` have passed
@@ -46,6 +52,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from lfdkit.data import transforms as tf
 from lfdkit.data.demonstration import Demonstration
@@ -197,7 +204,8 @@ def replay(skill_or_structure: Any, world: Any, *, command_type: type | None = N
            record: bool = True, dmp: Mapping[str, Any] | None = None,
            settle_seconds: float = 1.0, settle_tolerance: float = 0.005,
            settle_angle: float = 0.05,
-           gripper: str = "binary", close_below: float = 0.9) -> FSARollout:
+           gripper: str = "binary", close_below: float = 0.9,
+           follow_frame: bool = True) -> FSARollout:
     """Run an FSA or ASM skill in ``world`` (already reset) until END or a limit (module
     docstring) and return the :class:`FSARollout`.
 
@@ -227,6 +235,8 @@ def replay(skill_or_structure: Any, world: Any, *, command_type: type | None = N
         else opening (1); "profile": command the recorded opening itself. The recording is the
         *measured* opening: fingers stopped by the object read as partly open, and a
         position-controlled gripper commanded there would hold the object with no force.
+    follow_frame : while the hand is commanded open, the goal of a primitive in an object's
+        frame follows that frame as it moves (module docstring, step 3).
     """
     if gripper not in ("binary", "profile"):
         raise LfdkitError(f"replay: gripper must be 'binary' or 'profile', got {gripper!r}")
@@ -300,11 +310,22 @@ def replay(skill_or_structure: Any, world: Any, *, command_type: type | None = N
         n_settle = int(round(settle_seconds / dt))
         scale = plan.duration / ex.duration if ex.duration > 0 else 1.0
         k_push = int(round(ex.force_from * scale / dt)) if push else 0
+        follow = follow_frame and ex.shifted
+        shift, turn = np.zeros(3), np.zeros(3)  # the goal's move with its frame since the plan
+        if follow:
+            planned = shifted_goal(ex, frame_pose(ex.frame, obs), None)
+            planned_rot = tf.as_rotation(planned).inv()
         for k in range(n_steps + n_settle):
+            j = min(k, n_steps - 1)
+            if follow and grips[j] >= 0.5:   # an open hand: its frame moves by itself
+                now = shifted_goal(ex, frame_pose(ex.frame, obs), None)
+                shift = now[:3] - planned[:3]
+                turn = (tf.as_rotation(now) * planned_rot).as_rotvec()
+            target = _moved(poses[j], shift, turn, min(1.0, (k + 1) / n_steps))
             if k >= n_steps and _reached(np.asarray(obs.ee_pose[ex.arm], dtype=float),
-                                         poses[-1], settle_tolerance, settle_angle):
+                                         target, settle_tolerance, settle_angle):
                 break  # the plan's end is reached
-            pose, grip = poses[min(k, n_steps - 1)], grips[min(k, n_steps - 1)]
+            pose, grip = target, grips[j]
             if float(obs.t) - t0 >= max_seconds:
                 reason = "timeout"
                 break
@@ -335,6 +356,17 @@ def replay(skill_or_structure: Any, world: Any, *, command_type: type | None = N
     if record:
         out.demo = _demo(observations, t0, starts, out.labels, arms_used, frames, skill,
                          success, reason)
+    return out
+
+
+def _moved(pose: np.ndarray, shift: np.ndarray, turn: np.ndarray, w: float) -> np.ndarray:
+    """``pose (7,)`` moved by ``w`` of ``shift (3,)`` m and turned by ``w`` of the rotation
+    vector ``turn (3,)`` (world axes)."""
+    out = np.array(pose, dtype=float)
+    out[:3] += w * shift
+    if np.any(turn):
+        out[3:] = (Rotation.from_rotvec(w * turn) * tf.as_rotation(out)).as_quat(
+            scalar_first=True)
     return out
 
 
