@@ -29,7 +29,7 @@ import numpy as np
 from lfdkit.data import transforms as tf
 from lfdkit.data.demonstration import Demonstration
 from lfdkit.data.frames import cylinder_axes
-from lfdkit.execute.primitives import PositionMP, build_primitive, quat_mul
+from lfdkit.execute.primitives import OrientationMP, PositionMP, build_primitive, quat_mul
 from lfdkit.structure.sequence_graph import END, START, SequenceGraph, reduce_history
 from lfdkit.structure.skill import Skill, SkillError
 
@@ -265,14 +265,23 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
         if not edge_goals:
             return mps, labels
         labels.update(graph.edge_primitives_.get((prev, node), {}))
+        out = mps
+        turn = graph.edge_orientations_.get((prev, node))
+        if turn is not None and "orientation" in labels:
+            # the frame the visits' final rotations agree in (SequenceGraph.edge_orientations_)
+            own = mps["orientation"][labels["orientation"]]
+            key = f"{labels['orientation']}@{prev}-{node}"
+            out = {**out, "orientation": {**out["orientation"], key: OrientationMP(
+                turn[0], np.asarray(turn[1], dtype=float).copy(), own.rate)}}
+            labels["orientation"] = key
         g = graph.edge_goals_.get((prev, node))
         if g is None:
-            return mps, labels
+            return out, labels
         lab = labels["position"]
         pos = mps["position"][lab]
         att = copy.copy(pos.attractor)
         att.goal_ = np.asarray(g, dtype=float).copy()
-        return ({**mps, "position": {**mps["position"], lab: PositionMP(pos.frame_name, att)}},
+        return ({**out, "position": {**out["position"], lab: PositionMP(pos.frame_name, att)}},
                 labels)
 
     observations = [obs]
@@ -348,7 +357,7 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
         else:
             x_ref, v_ref = pos.attractor.step(x_ref, v_ref, dt, fp)
         if "orientation" in labels:
-            ori = mps["orientation"][labels["orientation"]]
+            ori = active["orientation"][labels["orientation"]]
             q_ref = ori.step(q_ref, dt, _frame_pose(frames[ori.frame_name], obs))
         grip = mps["hand"][labels["hand"]].opening if "hand" in labels else None
         target = _in_frame(fp, np.r_[x_ref, q_ref])

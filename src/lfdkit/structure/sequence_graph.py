@@ -46,7 +46,13 @@ stages differ; the paths of a loop's runs, after the first, are the same, so a l
 that needs more unscrew cycles than any demonstration showed still finds both of the turn's
 successors (release, to turn again, or pull out), and its classifier chooses. The executor
 asks with the path its run took, backing off to the longest end of it the demonstrations
-took, then to one predecessor, then to none. The executor runs a
+took, then to one predecessor, then to none. And an edge's orientation goal is the mean
+of its visits' final hand rotations in the frame where they agree best
+(``edge_orientations_``), where that is clearly better than in its orientation primitive's
+frame: the orientation HMM takes one box's frame for another's where the two lay at about one
+yaw in a demonstration (box stacking, demo seed 3: the green box carried onto the yellow one
+labelled in the red box's frame, 50 degrees off, in two demonstrations), and the frames that
+moved with the hand in a visit (the box carried) do not count for it. The executor runs a
 visit with them (``execute(edge_goals=False)``: the plain graph).
 """
 
@@ -60,6 +66,7 @@ import numpy as np
 from sklearn.linear_model import LogisticRegression
 from sklearn.neighbors import KNeighborsClassifier
 
+from lfdkit.data import transforms as tf
 from lfdkit.data.demonstration import Demonstration
 from lfdkit.data.taskspace import project
 from lfdkit.errors import LfdkitError
@@ -194,6 +201,9 @@ class SequenceGraph:
     torque : the wrist torque among the features (the paper's feature state has the whole
         wrench): a bulb's thread still holds the wrist at the end of a turn that did not free
         it, and lets go of it after one that did.
+    orientation_margin, orientation_gain : an edge's orientation goal moves to another frame
+        where its visits' final rotations spread ``orientation_margin`` times less, and by
+        ``orientation_gain`` rad less, than in its primitive's frame (``edge_orientations_``).
     random_state : seed of the classifiers' solvers.
 
     Attributes
@@ -208,7 +218,8 @@ class SequenceGraph:
                  node_entities: Sequence[str] | None = None, classifier: str = "knn",
                  C: float = 1.0, n_neighbors: int = 5,
                  min_node_seconds: float = 0.15, switch_seconds: float = 0.2,
-                 torque: bool = True, random_state: int | None = 0) -> None:
+                 torque: bool = True, orientation_margin: float = 2.0,
+                 orientation_gain: float = 0.035, random_state: int | None = 0) -> None:
         self.entities = entities
         self.node_entities = node_entities
         self.classifier = classifier
@@ -217,6 +228,8 @@ class SequenceGraph:
         self.min_node_seconds = min_node_seconds
         self.switch_seconds = switch_seconds
         self.torque = torque
+        self.orientation_margin = orientation_margin
+        self.orientation_gain = orientation_gain
         self.random_state = random_state
 
     # ----------------------------------------------------------------- build
@@ -360,6 +373,7 @@ class SequenceGraph:
         self.edge_goals_ = {e: np.mean(v, axis=0) for e, v in ends.items()}
         self.edge_primitives_ = {edge: {e: str(c.most_common(1)[0][0]) for e, c in v.items()}
                                  for edge, v in others.items()}
+        self.edge_orientations_ = self._edge_orientations(demos, arm, mp_frames)
         self.node_scaling_ = {}
         self.node_range_ = {}
         self.classifiers_ = {}
@@ -386,6 +400,62 @@ class SequenceGraph:
         else:
             self.start_classifier_ = _Fitted("logistic", np.array(starts), {})
         return self
+
+    def _edge_orientations(self, demos: Sequence[Demonstration], arm: str,
+                           mp_frames: dict[str, dict[str, str]] | None
+                           ) -> dict[tuple[int, int], tuple[str, np.ndarray]]:
+        """Per edge, the frame in which the visits' final hand rotations agree best, and their
+        mean rotation in it, where that frame is not the edge's orientation primitive's and
+        the rotations agree in it at least twice as well (by ``orientation_margin``) and by
+        ``orientation_gain`` rad more (module docstring). Frames that moved with the hand during
+        a visit (a box carried, a bulb turned) do not count for it."""
+        from scipy.spatial.transform import Rotation
+
+        out: dict[tuple[int, int], tuple[str, np.ndarray]] = {}
+        if ("orientation" in self.node_entities_ or "orientation" not in self.entities
+                or mp_frames is None or "orientation" not in mp_frames):
+            return out
+        ends: dict[tuple[int, int], list[dict[str, np.ndarray]]] = {}
+        for demo, runs in zip(demos, self.visits_, strict=True):
+            if f"ee_pose/{arm}" not in demo.channels:
+                return out
+            ee = demo.ee_pose(arm)
+            poses = {f: demo.frame(f).poses(demo) for f in self.frames_}
+            for k, (node, a, b) in enumerate(runs):
+                edge = (runs[k - 1][0] if k else START, node)
+                rel = {}
+                for f, fp in poses.items():
+                    r0, r1 = tf.relative(fp[[a, b - 1]], ee[[a, b - 1]])
+                    moved = (np.linalg.norm(fp[b - 1, :3] - fp[a, :3]) > 0.01
+                             or tf.quat_angle(fp[b - 1, 3:], fp[a, 3:]) > 0.1)
+                    held = (np.linalg.norm(r1[:3] - r0[:3]) < 0.01
+                            and tf.quat_angle(r1[3:], r0[3:]) < 0.05)
+                    if not (moved and held):
+                        rel[f] = r1[3:]
+                ends.setdefault(edge, []).append(rel)
+        for edge, visits in ends.items():
+            own = mp_frames["orientation"].get(
+                self.edge_primitives_.get(edge, {}).get("orientation", ""))
+            if len(visits) < 2 or own is None:
+                continue
+            spread = {}
+            for f in self.frames_:
+                # a frame counts where it held still in most visits (and two at least)
+                qs = [v[f] for v in visits if f in v]
+                if len(qs) < max(2, (len(visits) + 1) // 2):
+                    continue
+                rot = Rotation.from_quat(np.stack(qs), scalar_first=True)
+                mean = rot.mean()
+                spread[f] = (float(np.mean((mean.inv() * rot).magnitude())),
+                             mean.as_quat(scalar_first=True))
+            if not spread:
+                continue
+            best = min(spread, key=lambda f: (spread[f][0], f))
+            mine = spread[own][0] if own in spread else np.inf
+            if best != own and spread[best][0] * self.orientation_margin < mine \
+                    and mine - spread[best][0] > self.orientation_gain:
+                out[edge] = (best, spread[best][1])
+        return out
 
     def _expand(self, node: int, x: np.ndarray) -> np.ndarray:
         """Node ``node``'s classifier input from raw feature states ``x (n, d)``: the offset
@@ -519,6 +589,8 @@ class SequenceGraph:
                        "C": self.C, "n_neighbors": self.n_neighbors,
                        "min_node_seconds": self.min_node_seconds,
                        "switch_seconds": self.switch_seconds, "torque": self.torque,
+                       "orientation_margin": self.orientation_margin,
+                       "orientation_gain": self.orientation_gain,
                        "random_state": self.random_state},
             "frames": list(self.frames_), "arm": self.arm_, "nodes": self.nodes_,
             "edges": [[i, j, c] for (i, j), c in sorted(self.edges_.items())],
@@ -535,6 +607,8 @@ class SequenceGraph:
             "edge_next": [[i, j, sorted(v)] for (i, j), v in sorted(self.edge_next_.items())],
             "history_next": [[list(p), sorted(v)]
                              for p, v in sorted(self.history_next_.items())],
+            "edge_orientations": [[i, j, f, [float(c) for c in q]] for (i, j), (f, q) in
+                                  sorted(self.edge_orientations_.items())],
             "cylindrical_nodes": sorted(self.cylindrical_nodes_),
             "node_scaling": {str(k): [m.copy(), v.copy()] for k, (m, v) in
                              self.node_scaling_.items()},
@@ -568,6 +642,14 @@ class SequenceGraph:
                         for i, j, v in d.get("edge_next", [])}
         g.history_next_ = {tuple(int(n) for n in p): {int(x) for x in v}
                            for p, v in d.get("history_next", [])}
+        g.edge_orientations_ = {}
+        for i, j, f, q in d.get("edge_orientations", []):
+            q = np.asarray(q, dtype=float)
+            if q.shape != (4,) or not np.all(np.isfinite(q)) or abs(np.linalg.norm(q) - 1) > 1e-6:
+                raise ValueError(f"edge_orientations ({i}, {j}): not a unit quaternion")
+            if str(f) not in g.frames_:
+                raise ValueError(f"edge_orientations ({i}, {j}): unknown frame {f!r}")
+            g.edge_orientations_[(int(i), int(j))] = (str(f), q)
         g.cylindrical_nodes_ = {int(k) for k in d.get("cylindrical_nodes", [])}
         g.node_scaling_ = {int(k): (np.asarray(m, dtype=float), np.asarray(v, dtype=float))
                            for k, (m, v) in d["node_scaling"].items()}
