@@ -107,8 +107,10 @@ def test_a_node_visited_twice_goes_on_by_where_it_came_from():
         assert not runs[False][0].success
 
 
-REVISIT = ["x", "a", "b", "y", "a", "b", "z"]
-"""b is entered from a twice: the first time it goes on to y, the second to z."""
+REVISIT = [("x", 0.0), ("a", 0.0), ("b", 0.0), ("y", 0.0), ("a", 0.0), ("b", 0.08),
+           ("z", 0.0)]
+"""(object, extra height): b is entered from a twice; the first time it goes on to y, the
+second time it ends 8 cm higher and goes on to z."""
 
 
 class Revisits(ThreeGoals):
@@ -129,7 +131,7 @@ class Revisits(ThreeGoals):
         self.x = self.x + (target - self.x) * min(1.0, 20 * self.dt)
         self.t += self.dt
         k = len(self.reached)
-        if k < len(REVISIT) and np.linalg.norm(self.x - self.goal(REVISIT[k])) < 0.015:
+        if k < len(REVISIT) and np.linalg.norm(self.x - self.goal(*REVISIT[k])) < 0.015:
             self.reached.append(REVISIT[k])
         return self.observe()
 
@@ -142,9 +144,9 @@ def _teach_revisits(seed):
     w.reset(seed)
     rng = np.random.default_rng(seed + 100)
     pos, parts, segs, start = w.x.copy(), [], [], 0
-    for k in REVISIT:
+    for k, up in REVISIT:
         n = int(rng.uniform(0.8, 1.2) / w.dt)
-        move = minimum_jerk(pos, w.goal(k), n)
+        move = minimum_jerk(pos, w.goal(k, up), n)
         seg = np.concatenate([move, np.tile(move[-1], (int(0.4 / w.dt), 1))])
         segs.append(Segment(start, start + len(seg), f"reach {k}", k, entity="position",
                             arm="right"))
@@ -161,6 +163,7 @@ def _teach_revisits(seed):
 
 
 def test_the_path_taken_tells_apart_visits_one_predecessor_cannot():
+    """Successors and goals after the path taken: b means two things after a."""
     taught = [_teach_revisits(s) for s in range(3)]
     demos = [d for d, _ in taught]
     hand = [[Segment(0, len(d), "open", None, entity="hand", arm="right")] for d in demos]
@@ -174,6 +177,10 @@ def test_the_path_taken_tells_apart_visits_one_predecessor_cannot():
     assert g.edge_next_[(a, b)] == {y, z}
     first, second = (START, x, a, b), (START, x, a, b, y, a, b)
     assert g.history_next_[first] == {y} and g.history_next_[second] == {z}
+    # b's goal after each path; from a alone, their mean: 4 cm off either
+    low, high = g.visit_goal(b, a, first), g.visit_goal(b, a, second)
+    assert abs(high[2] - low[2] - 0.08) < 0.005
+    assert abs(g.edge_goals_[(a, b)][2] - (low[2] + high[2]) / 2) < 0.005
     feat = np.zeros(len(g.mean_))
     assert g.choose(b, feat, a, first)[0] == y and g.choose(b, feat, a, second)[0] == z
     # a path the demonstrations never took backs off to the longest end of it they took

@@ -257,10 +257,12 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
     def features(o) -> np.ndarray:
         return observation_features(o, feature_frames, arm, tare, graph.torque)
 
-    def visit(prev: int, node: int) -> tuple[dict, dict[str, str]]:
-        """The primitives and labels of a visit of ``node`` entered from ``prev``: with
-        ``edge_goals``, the position goal is where the demonstrations' visits from ``prev``
-        ended, and the orientation primitive the one active longest in them."""
+    def visit(prev: int, node: int, path: tuple[int, ...]) -> tuple[dict, dict[str, str]]:
+        """The primitives and labels of a visit of ``node`` entered from ``prev`` along
+        ``path``: with ``edge_goals``, the position goal is where the demonstrations' visits
+        after the same path (else from ``prev``) ended, the orientation primitive the one
+        active longest in those from ``prev``, turned into the frame they agree in where one
+        is clearly better (``SequenceGraph.edge_orientations_``)."""
         labels = dict(graph.nodes_[node])
         if not edge_goals:
             return mps, labels
@@ -274,7 +276,7 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
             out = {**out, "orientation": {**out["orientation"], key: OrientationMP(
                 turn[0], np.asarray(turn[1], dtype=float).copy(), own.rate)}}
             labels["orientation"] = key
-        g = graph.edge_goals_.get((prev, node))
+        g = graph.visit_goal(node, prev, path)
         if g is None:
             return out, labels
         lab = labels["position"]
@@ -288,7 +290,7 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
     node = graph.start(features(obs))
     prev = START
     path = (START, node)    # the path the run took (loops run again collapsed)
-    active, labels = visit(prev, node)
+    active, labels = visit(prev, node, path)
     t0 = float(obs.t)
     nodes = [(node, 0.0)]
     entered = 0.0
@@ -337,9 +339,9 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
                     success = bool(world.success())
                     reason = None if success else "ended without success"
                     break
-                active, labels = visit(node, nxt)
+                path = reduce_history([*path, nxt])
+                active, labels = visit(node, nxt, path)
                 prev, node, entered, pending, count = node, nxt, now, None, 0
-                path = reduce_history([*path, node])
                 hand_moved = now
                 nodes.append((node, now))
                 ee = np.asarray(obs.ee_pose[arm], dtype=float)

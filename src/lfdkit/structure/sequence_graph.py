@@ -46,7 +46,9 @@ stages differ; the paths of a loop's runs, after the first, are the same, so a l
 that needs more unscrew cycles than any demonstration showed still finds both of the turn's
 successors (release, to turn again, or pull out), and its classifier chooses. The executor
 asks with the path its run took, backing off to the longest end of it the demonstrations
-took, then to one predecessor, then to none. And an edge's orientation goal is the mean
+took, then to one predecessor, then to none; a visit's goal likewise is where the
+demonstrations' visits after the same path ended (``path_goals_``, :meth:`visit_goal`). And an
+edge's orientation goal is the mean
 of its visits' final hand rotations in the frame where they agree best
 (``edge_orientations_``), where that is clearly better than in its orientation primitive's
 frame: the orientation HMM takes one box's frame for another's where the two lay at about one
@@ -356,10 +358,13 @@ class SequenceGraph:
         # by predecessor: where the node's visits ended, in its position primitive's frame,
         # and the primitives of the entities that do not define nodes active longest in them
         ends: dict[tuple[int, int], list[np.ndarray]] = {}
+        path_ends: dict[tuple[int, ...], list[np.ndarray]] = {}
         others: dict[tuple[int, int], dict[str, Counter]] = {}
         for runs, x, lab in zip(self.visits_, feats, labels, strict=True):
+            path: tuple[int, ...] = ()
             for k, (node, a, b) in enumerate(runs):
                 edge = (runs[k - 1][0] if k else START, node)
+                path = reduce_history([*path, node]) if k else (START, node)
                 for e in self.entities:
                     if e not in self.node_entities_:
                         others.setdefault(edge, {}).setdefault(e, Counter()).update(
@@ -370,7 +375,9 @@ class SequenceGraph:
                 if node in self.cylindrical_nodes_:
                     p = _cartesian(p[None])[0]
                 ends.setdefault(edge, []).append(p)
+                path_ends.setdefault(path, []).append(p)
         self.edge_goals_ = {e: np.mean(v, axis=0) for e, v in ends.items()}
+        self.path_goals_ = {p: (len(v), np.mean(v, axis=0)) for p, v in path_ends.items()}
         self.edge_primitives_ = {edge: {e: str(c.most_common(1)[0][0]) for e, c in v.items()}
                                  for edge, v in others.items()}
         self.edge_orientations_ = self._edge_orientations(demos, arm, mp_frames)
@@ -529,18 +536,40 @@ class SequenceGraph:
         j = int(np.argmax(q))
         return int(clf.classes[j]), 1.0 - p_stay
 
-    def _after_path(self, path: tuple[int, ...]) -> set[int] | None:
-        """The successors after the demonstrations' paths that end with the longest end of
-        ``path`` (at least its last two nodes) any of them ends with; None when none does."""
-        hit = self.history_next_.get(path)
-        if hit:
-            return hit
+    @staticmethod
+    def _by_path(table: dict[tuple[int, ...], Any], path: tuple[int, ...]) -> list:
+        """The entries of ``table`` (keyed by the demonstrations' paths) whose paths end with
+        the longest end of ``path`` (at least its last two nodes) any of them ends with; the
+        exact path's entry alone where there is one; empty when none matches."""
+        if path in table:
+            return [table[path]]
         for n in range(len(path) - 1, 1, -1):
             end = path[-n:]
-            found = [v for p, v in self.history_next_.items() if p[-n:] == end]
+            found = [v for p, v in table.items() if p[-n:] == end]
             if found:
-                return set().union(*found)
-        return None
+                return found
+        return []
+
+    def _after_path(self, path: tuple[int, ...]) -> set[int] | None:
+        """The successors after the demonstrations' paths that end as ``path`` does
+        (:meth:`_by_path`); None when none does."""
+        found = self._by_path(self.history_next_, path)
+        return set().union(*found) if found else None
+
+    def visit_goal(self, node: int, prev: int, path: Sequence[int] | None = None
+                   ) -> np.ndarray | None:
+        """Where the demonstrations' visits of ``node`` ended (in its position primitive's
+        frame), after the same ``path`` (:meth:`_by_path`, the visits' mean) or else from the
+        same predecessor ``prev``; None when neither was demonstrated. The predecessor alone
+        pools visits that mean different things: with demo seed 4 one demonstration's grasp of
+        the red box was labelled as the green box's grasp, and the green box's goal came out
+        3 cm off."""
+        found = self._by_path(self.path_goals_, tuple(path)) if path else []
+        if found:
+            n = np.array([c for c, _ in found], dtype=float)
+            return (n[:, None] * np.stack([g for _, g in found])).sum(axis=0) / n.sum()
+        g = self.edge_goals_.get((prev, node))
+        return None if g is None else np.asarray(g, dtype=float)
 
     def choose(self, node: int, x: np.ndarray, prev: int | None = None,
                path: Sequence[int] | None = None) -> tuple[int, float]:
@@ -602,6 +631,8 @@ class SequenceGraph:
             "columns": {str(k): c.copy() for k, c in self.columns_.items()},
             "goals": {str(k): g.copy() for k, g in self.goals_.items()},
             "edge_goals": [[i, j, g.tolist()] for (i, j), g in sorted(self.edge_goals_.items())],
+            "path_goals": [[list(p), int(c), g.tolist()]
+                           for p, (c, g) in sorted(self.path_goals_.items())],
             "edge_primitives": [[i, j, m] for (i, j), m in
                                 sorted(self.edge_primitives_.items())],
             "edge_next": [[i, j, sorted(v)] for (i, j), v in sorted(self.edge_next_.items())],
@@ -636,6 +667,8 @@ class SequenceGraph:
         g.goals_ = {int(k): np.asarray(v, dtype=float) for k, v in d["goals"].items()}
         g.edge_goals_ = {(int(i), int(j)): np.asarray(v, dtype=float)
                          for i, j, v in d.get("edge_goals", [])}
+        g.path_goals_ = {tuple(int(k) for k in p): (int(c), np.asarray(v, dtype=float))
+                         for p, c, v in d.get("path_goals", [])}
         g.edge_primitives_ = {(int(i), int(j)): {str(k): str(v) for k, v in m.items()}
                               for i, j, m in d.get("edge_primitives", [])}
         g.edge_next_ = {(int(i), int(j)): {int(x) for x in v}
@@ -668,6 +701,11 @@ class SequenceGraph:
                     np.all(np.isfinite(v))):
                 raise ValueError(f"edge goal ({i}, {j}) names a node outside 0..{n - 1} or is "
                                  "not three finite numbers")
+        for p, (c, v) in g.path_goals_.items():
+            if not all(k == START or 0 <= k < n for k in p) or c < 1 or v.shape != (3,) or not (
+                    np.all(np.isfinite(v))):
+                raise ValueError(f"path goal {list(p)} names a node outside 0..{n - 1}, counts "
+                                 "no visit or is not three finite numbers")
         if set(g.classifiers_) != set(range(n)):
             raise ValueError(f"classifiers for nodes {sorted(g.classifiers_)}, expected 0..{n-1}")
         if g.mean_.shape != g.scale_.shape:
