@@ -208,3 +208,29 @@ def test_endpoint_baseline_learns_the_two_mp_skill():
     assert execute(skill, w).success
     with pytest.raises(LfdkitError, match="unknown method 'gmm'"):
         learn_sequence_graph(demos, method="gmm")
+
+
+class Blocked(PointWorld):
+    """A surface 8 mm above a's goal stops the hand there (a box set down on another)."""
+
+    def step(self, cmd):
+        obs = super().step(cmd)
+        near = np.linalg.norm(self.x[:2] - self.goal("a")[:2]) < 0.03
+        if near and self.x[2] < self.goal("a")[2] + 0.008:
+            self.x[2] = self.goal("a")[2] + 0.008
+            obs = self.observe()
+        return obs
+
+
+def test_a_hand_held_off_its_goal_by_contact_has_arrived(skill):
+    """Held 8 mm short of a's goal (outside the 5 mm arrive tolerance), at rest: the node
+    ends and the run goes on to b; counting contact out, it ends stuck in a."""
+    for seed in range(100, 103):
+        w = Blocked()
+        w.reset(seed)
+        r = execute(skill, w)
+        assert r.success, (seed, r.reason, r.node_sequence())
+        w = Blocked()
+        w.reset(seed)
+        r = execute(skill, w, blocked_tolerance=None)
+        assert not r.success and r.reason == "stuck in a node"

@@ -177,7 +177,8 @@ def _opening(obs, arm: str) -> float:
 def _converged(mps: dict, labels: dict[str, str], frames: dict, obs, x_ref: np.ndarray,
                q_ref: np.ndarray, hand_still: float, tol: float, ori_tol: float,
                hand_settle: float, ee: np.ndarray | None = None,
-               arrive_tol: float | None = None) -> bool:
+               arrive_tol: float | None = None, blocked_tol: float | None = None,
+               still: float = 0.0) -> bool:
     """Whether node ``labels``' primitives have run their course (see :func:`execute`)."""
     pos = mps["position"][labels["position"]]
     frame = frames[pos.frame_name]
@@ -190,9 +191,13 @@ def _converged(mps: dict, labels: dict[str, str], frames: dict, obs, x_ref: np.n
         sel = (Rc * pos.attractor.mask_) @ Rc.T
     if float(np.linalg.norm(sel @ (goal - x_ref))) >= tol:
         return False
-    if arrive_tol is not None and ee is not None and float(
-            np.linalg.norm(sel @ (goal - ee))) >= arrive_tol:
-        return False
+    if arrive_tol is not None and ee is not None:
+        off = float(np.linalg.norm(sel @ (goal - ee)))
+        # a hand held off its goal by contact (a box set down on another, a few millimetres
+        # short) has arrived as far as it can: at rest, within blocked_tol
+        blocked = blocked_tol is not None and off < blocked_tol and still >= hand_settle
+        if off >= arrive_tol and not blocked:
+            return False
     if "orientation" in labels:
         ori = mps["orientation"][labels["orientation"]]
         g = ori.goal_world(_frame_pose(frames[ori.frame_name], obs))
@@ -208,7 +213,8 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
             undecided_probability: float = 0.4, undecided_seconds: float = 2.0,
             saturation_error: float = 0.25, saturation_seconds: float = 1.5,
             end_tolerance: float = 0.005, arrive_tolerance: float | None = 0.005,
-            orientation_tolerance: float = 0.05,
+            orientation_tolerance: float = 0.05, blocked_tolerance: float | None = 0.015,
+            rest_speed: float = 0.005,
             hand_rest: float = 0.2, hand_settle: float = 0.2, goal_ends: bool = True,
             edge_goals: bool = True, record: bool = True) -> Rollout:
     """Run ``skill`` in ``world`` (already reset) and return the :class:`Rollout`.
@@ -221,7 +227,11 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
     only once its primitives have run their course: the position reference within
     ``end_tolerance`` m of its goal on the position-controlled axes, the hand itself within
     ``arrive_tolerance`` m of it (None: not checked; a hand that cannot get there ends the
-    run as stuck, rather than running the next primitive from the wrong place), the
+    run as stuck, rather than running the next primitive from the wrong place; a hand at rest,
+    slower than ``rest_speed`` m/s for ``hand_settle`` s, within ``blocked_tolerance`` m has
+    arrived as far as contact lets it: a box set down on another held the hand 5 mm off, and
+    the run ended stuck with the tower built but for the last box; a hand moving freely
+    towards its goal at the attractor's 3/s is that slow only within 2 mm of it), the
     orientation reference
     within ``orientation_tolerance`` rad of its goal, and the gripper's opening changing by less
     than ``hand_rest`` per second (the ZVC's rest threshold for the hand) for the last
@@ -301,6 +311,7 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
     x_ref, v_ref, q_ref = ee[:3].copy(), np.zeros(3), ee[3:].copy()
     success, reason, steps = False, "timeout", 0
     hand_moved = 0.0  # when the gripper last moved (or the node was entered)
+    still_since, ee_last = 0.0, ee[:3].copy()   # since when the hand has been at rest
     # nodes whose position primitive controls every axis by position end at its goal
     goal_nodes = {i for i, n in enumerate(graph.nodes_) if goal_ends and all(
         m == "position" for m in mps["position"][n["position"]].attractor.modes_)}
@@ -310,9 +321,13 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
             success, reason = True, None
             break
         x = features(obs)
+        here = np.asarray(obs.ee_pose[arm], dtype=float)[:3]
+        if float(np.linalg.norm(here - ee_last)) > rest_speed * dt:
+            still_since = now
+        ee_last = here
         course = (active, labels, frames, obs, x_ref, q_ref, now - hand_moved,
-                  end_tolerance, orientation_tolerance, hand_settle,
-                  np.asarray(obs.ee_pose[arm], dtype=float)[:3], arrive_tolerance)
+                  end_tolerance, orientation_tolerance, hand_settle, here, arrive_tolerance,
+                  blocked_tolerance, now - still_since)
         done = None  # whether the node's primitives have run their course, once known
         if node in goal_nodes:
             # a position attractor ends at its goal: then the classifier says where to go
