@@ -23,6 +23,9 @@ PLAN = [("a", 0.0), ("b", 0.0), ("a", 0.08), ("c", 0.0)]
 
 
 class ThreeGoals(PointWorld):
+    plan = PLAN
+    task = "three_goals"
+
     def reset(self, seed):
         obs = super().reset(seed)
         rng = np.random.default_rng(seed + 7)
@@ -39,21 +42,22 @@ class ThreeGoals(PointWorld):
         self.x = self.x + (target - self.x) * min(1.0, 20 * self.dt)
         self.t += self.dt
         k = len(self.reached)
-        if k < len(PLAN) and np.linalg.norm(self.x - self.goal(*PLAN[k])) < 0.015:
-            self.reached.append(PLAN[k])
+        if k < len(self.plan) and np.linalg.norm(self.x - self.goal(*self.plan[k])) < 0.015:
+            self.reached.append(self.plan[k])
         return self.observe()
 
     def success(self):
-        return self.reached == PLAN
+        return self.reached == self.plan
 
 
-def teach(seed):
-    w = ThreeGoals()
+def teach(seed, world=ThreeGoals):
+    """A demonstration of ``world``'s plan, with its position segments."""
+    w = world()
     w.reset(seed)
     w.reached = []
     rng = np.random.default_rng(seed + 100)
     pos, parts, segs, start = w.x.copy(), [], [], 0
-    for k, up in PLAN:
+    for k, up in w.plan:
         n = int(rng.uniform(0.8, 1.2) / w.dt)
         move = minimum_jerk(pos, w.goal(k, up), n)
         seg = np.concatenate([move, np.tile(move[-1], (int(0.4 / w.dt), 1))])
@@ -67,13 +71,12 @@ def teach(seed):
           "gripper/right": np.ones(start), "wrench/right": np.zeros((start, 6))}
     for k, o in w.objects.items():
         ch[f"objects/{k}"] = np.tile(o, (start, 1))
-    return Demonstration.from_arrays(np.arange(start) * w.dt, ch, seed=seed,
-                                     task="three_goals", source="teacher",
-                                     name=f"demo_{seed}"), segs
+    return Demonstration.from_arrays(np.arange(start) * w.dt, ch, seed=seed, task=w.task,
+                                     source="teacher", name=f"demo_{seed}"), segs
 
 
-def _skill():
-    taught = [teach(s) for s in range(4)]
+def _skill(world=ThreeGoals, n=4):
+    taught = [teach(s, world) for s in range(n)]
     demos = [d for d, _ in taught]
     hand = [[Segment(0, len(d), "open", None, entity="hand", arm="right")] for d in demos]
     ori = [[Segment(0, len(d), "down", "world", entity="orientation", arm="right")]
@@ -114,6 +117,9 @@ second time it ends 8 cm higher and goes on to z."""
 
 
 class Revisits(ThreeGoals):
+    plan = REVISIT
+    task = "revisits"
+
     def reset(self, seed):
         rng = np.random.default_rng(seed)
         self.objects = {}
@@ -125,52 +131,10 @@ class Revisits(ThreeGoals):
         self.t, self.reached = 0.0, []
         return self.observe()
 
-    def step(self, cmd):
-        frame = self.objects[cmd.frame]
-        target = tf.compose(frame, np.asarray(cmd.pose))[:3]
-        self.x = self.x + (target - self.x) * min(1.0, 20 * self.dt)
-        self.t += self.dt
-        k = len(self.reached)
-        if k < len(REVISIT) and np.linalg.norm(self.x - self.goal(*REVISIT[k])) < 0.015:
-            self.reached.append(REVISIT[k])
-        return self.observe()
-
-    def success(self):
-        return self.reached == REVISIT
-
-
-def _teach_revisits(seed):
-    w = Revisits()
-    w.reset(seed)
-    rng = np.random.default_rng(seed + 100)
-    pos, parts, segs, start = w.x.copy(), [], [], 0
-    for k, up in REVISIT:
-        n = int(rng.uniform(0.8, 1.2) / w.dt)
-        move = minimum_jerk(pos, w.goal(k, up), n)
-        seg = np.concatenate([move, np.tile(move[-1], (int(0.4 / w.dt), 1))])
-        segs.append(Segment(start, start + len(seg), f"reach {k}", k, entity="position",
-                            arm="right"))
-        parts.append(seg)
-        start += len(seg)
-        pos = move[-1]
-    p = np.concatenate(parts) + rng.normal(0, 1e-4, (start, 3))
-    ch = {"ee_pose/right": np.c_[p, np.tile(DOWN, (start, 1))],
-          "gripper/right": np.ones(start), "wrench/right": np.zeros((start, 6))}
-    for k, o in w.objects.items():
-        ch[f"objects/{k}"] = np.tile(o, (start, 1))
-    return Demonstration.from_arrays(np.arange(start) * w.dt, ch, seed=seed, task="revisits",
-                                     source="teacher", name=f"demo_{seed}"), segs
-
 
 def test_the_path_taken_tells_apart_visits_one_predecessor_cannot():
     """Successors and goals after the path taken: b means two things after a."""
-    taught = [_teach_revisits(s) for s in range(3)]
-    demos = [d for d, _ in taught]
-    hand = [[Segment(0, len(d), "open", None, entity="hand", arm="right")] for d in demos]
-    ori = [[Segment(0, len(d), "down", "world", entity="orientation", arm="right")]
-           for d in demos]
-    skill = learn_sequence_graph(demos, segments={"position": [s for _, s in taught],
-                                                  "orientation": ori, "hand": hand})
+    skill = _skill(Revisits, 3)
     g = SequenceGraph.from_dict(skill.structure)
     x, a, b, y, z = (next(i for i, n in enumerate(g.nodes_) if n["position"] == f"reach {k}")
                      for k in "xabyz")
