@@ -65,6 +65,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 from sklearn.linear_model import LogisticRegression
 from sklearn.neighbors import KNeighborsClassifier
 
@@ -187,6 +188,17 @@ def reduce_history(path: Sequence[int]) -> tuple[int, ...]:
                 changed = True
                 break
     return tuple(p)
+
+
+def _contexts(runs: Sequence[tuple[int, int, int]]) -> list[tuple[tuple[int, int],
+                                                                tuple[int, ...]]]:
+    """Per visit ``(node, start, end)`` of a demonstration, its edge ``(predecessor, node)``
+    and the path that led to it (:func:`reduce_history`, from ``START``)."""
+    out, path = [], (START,)
+    for k, (node, _, _) in enumerate(runs):
+        path = reduce_history([*path, node])
+        out.append(((runs[k - 1][0] if k else START, node), path))
+    return out
 
 
 class SequenceGraph:
@@ -317,13 +329,11 @@ class SequenceGraph:
         for demo, runs, x in zip(demos, self.visits_, feats, strict=True):
             xs = x
             moving = _moving(demo, arm)
-            path: tuple[int, ...] = ()
-            for k, (node, a, b) in enumerate(runs):
+            for k, ((node, a, b), (edge, path)) in enumerate(zip(runs, _contexts(runs),
+                                                                  strict=True)):
                 nxt = runs[k + 1][0] if k + 1 < len(runs) else END
                 self.edges_[(node, nxt)] = self.edges_.get((node, nxt), 0) + 1
-                self.edge_next_.setdefault((runs[k - 1][0] if k else START, node),
-                                           set()).add(nxt)
-                path = reduce_history([*path, node]) if k else (START, node)
+                self.edge_next_.setdefault(edge, set()).add(nxt)
                 self.history_next_.setdefault(path, set()).add(nxt)
                 dur = float(demo.t[b - 1] - demo.t[a])
                 self.max_visit_[node] = max(self.max_visit_.get(node, 0.0), dur)
@@ -361,10 +371,7 @@ class SequenceGraph:
         path_ends: dict[tuple[int, ...], list[np.ndarray]] = {}
         others: dict[tuple[int, int], dict[str, Counter]] = {}
         for runs, x, lab in zip(self.visits_, feats, labels, strict=True):
-            path: tuple[int, ...] = ()
-            for k, (node, a, b) in enumerate(runs):
-                edge = (runs[k - 1][0] if k else START, node)
-                path = reduce_history([*path, node]) if k else (START, node)
+            for (node, a, b), (edge, path) in zip(runs, _contexts(runs), strict=True):
                 for e in self.entities:
                     if e not in self.node_entities_:
                         others.setdefault(edge, {}).setdefault(e, Counter()).update(
@@ -416,8 +423,6 @@ class SequenceGraph:
         the rotations agree in it at least twice as well (by ``orientation_margin``) and by
         ``orientation_gain`` rad more (module docstring). Frames that moved with the hand during
         a visit (a box carried, a bulb turned) do not count for it."""
-        from scipy.spatial.transform import Rotation
-
         out: dict[tuple[int, int], tuple[str, np.ndarray]] = {}
         if ("orientation" in self.node_entities_ or "orientation" not in self.entities
                 or mp_frames is None or "orientation" not in mp_frames):
@@ -428,8 +433,7 @@ class SequenceGraph:
                 return out
             ee = demo.ee_pose(arm)
             poses = {f: demo.frame(f).poses(demo) for f in self.frames_}
-            for k, (node, a, b) in enumerate(runs):
-                edge = (runs[k - 1][0] if k else START, node)
+            for (_, a, b), (edge, _) in zip(runs, _contexts(runs), strict=True):
                 rel = {}
                 for f, fp in poses.items():
                     r0, r1 = tf.relative(fp[[a, b - 1]], ee[[a, b - 1]])
@@ -675,14 +679,8 @@ class SequenceGraph:
                         for i, j, v in d.get("edge_next", [])}
         g.history_next_ = {tuple(int(n) for n in p): {int(x) for x in v}
                            for p, v in d.get("history_next", [])}
-        g.edge_orientations_ = {}
-        for i, j, f, q in d.get("edge_orientations", []):
-            q = np.asarray(q, dtype=float)
-            if q.shape != (4,) or not np.all(np.isfinite(q)) or abs(np.linalg.norm(q) - 1) > 1e-6:
-                raise ValueError(f"edge_orientations ({i}, {j}): not a unit quaternion")
-            if str(f) not in g.frames_:
-                raise ValueError(f"edge_orientations ({i}, {j}): unknown frame {f!r}")
-            g.edge_orientations_[(int(i), int(j))] = (str(f), q)
+        g.edge_orientations_ = {(int(i), int(j)): (str(f), np.asarray(q, dtype=float))
+                                for i, j, f, q in d.get("edge_orientations", [])}
         g.cylindrical_nodes_ = {int(k) for k in d.get("cylindrical_nodes", [])}
         g.node_scaling_ = {int(k): (np.asarray(m, dtype=float), np.asarray(v, dtype=float))
                            for k, (m, v) in d["node_scaling"].items()}
@@ -706,6 +704,14 @@ class SequenceGraph:
                     np.all(np.isfinite(v))):
                 raise ValueError(f"path goal {list(p)} names a node outside 0..{n - 1}, counts "
                                  "no visit or is not three finite numbers")
+        for (i, j), (f, q) in g.edge_orientations_.items():
+            if not ((i == START or 0 <= i < n) and 0 <= j < n):
+                raise ValueError(f"edge_orientations ({i}, {j}) names a node outside "
+                                 f"0..{n - 1}")
+            if q.shape != (4,) or not np.all(np.isfinite(q)) or abs(np.linalg.norm(q) - 1) > 1e-6:
+                raise ValueError(f"edge_orientations ({i}, {j}): not a unit quaternion")
+            if f not in g.frames_:
+                raise ValueError(f"edge_orientations ({i}, {j}): unknown frame {f!r}")
         if set(g.classifiers_) != set(range(n)):
             raise ValueError(f"classifiers for nodes {sorted(g.classifiers_)}, expected 0..{n-1}")
         if g.mean_.shape != g.scale_.shape:
