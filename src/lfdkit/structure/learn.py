@@ -172,21 +172,18 @@ def learn_sequence_graph(demos: Sequence[Demonstration], *, task: str | None = N
     return skill
 
 
-def attractor_gains(demos: Sequence[Demonstration], segments: Sequence[Sequence[Segment]],
-                    label: str, frame: str, arm: str, *, alpha: float = 6.0,
+def attractor_gains(times: Sequence[np.ndarray], positions: Sequence[np.ndarray],
+                    segments: Sequence[Sequence[Segment]], label: str, *, alpha: float = 6.0,
                     max_ratio: float = 4.0, min_travel: float = 0.02) -> list[float] | None:
-    """Per-axis gains ``alpha_i`` for the position primitive ``label`` in ``frame``: each
-    axis's pace on the label's segments (:func:`~lfdkit.primitives.attractor.axis_rates`, in
-    the frame's coordinates, cylindrical ones as ``(r, theta, h)``) relative to the slowest
-    axis's, times ``alpha``, capped at ``max_ratio * alpha``. An axis no segment travels
-    ``min_travel`` m on keeps ``alpha``. None when no axis travels that far."""
-    runs = []
-    for d, segs in zip(demos, segments, strict=True):
-        mine = [s for s in segs if str(s.label) == label and s.end - s.start >= 3]
-        if not mine:
-            continue
-        x = project(d, [frame]).position[arm][frame]
-        runs.extend((d.t[s.start:s.end], x[s.start:s.end]) for s in mine)
+    """Per-axis gains ``alpha_i`` for the position primitive ``label``: each axis's pace on the
+    label's segments (:func:`~lfdkit.primitives.attractor.axis_rates`) relative to the slowest
+    axis's, times ``alpha``, capped at ``max_ratio * alpha``. Per demo, ``times (T,)`` and the
+    hand's ``positions (T, 3)`` in the primitive's frame (cylindrical ones as
+    ``(r, theta, h)``). An axis no segment travels ``min_travel`` m on keeps ``alpha``. None
+    when no axis travels that far."""
+    runs = [(t[s.start:s.end], x[s.start:s.end])
+            for t, x, segs in zip(times, positions, segments, strict=True)
+            for s in segs if str(s.label) == label and s.end - s.start >= 3]
     if not runs:
         return None
     rates = axis_rates(runs, min_travel=min_travel)
@@ -198,10 +195,14 @@ def attractor_gains(demos: Sequence[Demonstration], segments: Sequence[Sequence[
 
 def _set_axis_gains(prims: dict[str, dict], demos, segments, arm: str, alpha: float,
                     max_ratio: float) -> None:
-    """Give each position primitive of ``prims`` its :func:`attractor_gains`, in place."""
+    """Give each position primitive of ``prims`` its :func:`attractor_gains`, in place (each
+    demo projected once, into every frame the primitives use)."""
+    frames = sorted({p["frame"] for p in prims.values()})
+    spaces = [project(d, frames).position[arm] for d in demos]
+    times = [d.t for d in demos]
     for lab, p in prims.items():
-        gains = attractor_gains(demos, segments, lab, p["frame"], arm, alpha=alpha,
-                                max_ratio=max_ratio)
+        gains = attractor_gains(times, [ts[p["frame"]] for ts in spaces], segments, lab,
+                                alpha=alpha, max_ratio=max_ratio)
         if gains is not None:
             p["attractor"]["params"]["alpha"] = gains
             AttractorMP.from_dict(p["attractor"])  # validates
