@@ -31,16 +31,39 @@ def test_a_shared_label_gets_each_segments_own_frame():
     assert out.info["frames"] == seg.info["frames"]
 
 
-def test_a_segment_near_no_other_stays_unframed():
-    demos = [pick_and_place(s) for s in range(4)]
+def _one_off(demos):
+    """The first demo's reach and carry alone get a label of their own ("Y")."""
     rows = _seg(demos).segments
-    # the first demo's reach and carry alone get a label of their own: nothing supports either
     rows[0] = [Segment(**{**s.__dict__, "label": "Y"}) if s.label == "X" else s
                for s in rows[0]]
+    return assign_frames(demos, Segmentation("test", [f"d{i}" for i in range(4)], rows),
+                         arm="right")
+
+
+def test_a_one_off_segment_takes_the_frame_of_other_labels_ending_where_it_ends():
+    demos = [pick_and_place(s) for s in range(4)]
+    seg = _one_off(demos)
+    assert seg.info["frames"]["Y"] == "none"
+    # only its own label counts: nothing supports either
+    alone = refine_frames(demos, seg, "right", demos[0].frame_names(), other_labels=False)
+    assert [s.frame for s in alone.segments[0] if s.label == "Y"] == ["none", "none"]
+    # the other demos' carries (label X) put the cube where Y's carry puts it on the target;
+    # the empty hand's reach keeps to its own label's support (none)
+    out = refine_frames(demos, seg, "right", demos[0].frame_names())
+    assert [s.frame for s in out.segments[0] if s.label == "Y"] == ["none", "target"]
+    assert [s.frame for s in out.segments[1] if s.label == "X"] == ["cube", "target"]
+
+
+def test_a_one_off_carry_ending_where_no_other_ends_stays_unframed():
+    demos = [pick_and_place(s) for s in range(4)]
+    rows = _seg(demos).segments
+    k = [s.label for s in demos[0].truth].index("carry")
+    carry = rows[0][k]
+    mid = (carry.start + carry.end) // 2                 # half way there: nothing ends there
+    rows[0][k:k + 1] = [Segment(carry.start, mid, "Y", arm="right"),
+                        Segment(mid, carry.end, "X", arm="right")]
     seg = assign_frames(demos, Segmentation("test", [f"d{i}" for i in range(4)], rows),
                         arm="right")
-    assert seg.info["frames"]["Y"] == "none"
     out = refine_frames(demos, seg, "right", demos[0].frame_names())
-    ys = [s.frame for s in out.segments[0] if s.label == "Y"]
-    assert ys == ["none", "none"]
-    assert [s.frame for s in out.segments[1] if s.label == "X"] == ["cube", "target"]
+    assert out.segments[0][k].label == "Y" and out.segments[0][k].frame == "none"
+    assert out.segments[0][k + 1].frame == "target"

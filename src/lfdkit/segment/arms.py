@@ -33,7 +33,9 @@ An AR mode describes how the hand moves, not where to: one mode may serve severa
 its end points cluster in no one frame and the label's frame is ``"none"``. Niekum et al.'s
 semantic splitting criterion (a) compares the frames of a node's *exemplars*, so frames belong
 to segments: each segment of such a label gets the frame in which most of the label's other
-segments end near it (:func:`refine_frames`, ``refine_frames``), ``"none"`` when none does.
+segments end near it (:func:`refine_frames`, ``refine_frames``); a carry no segment of its
+own label supports (a correction's, seen once) gets the frame in which other labels' carries of
+the same object end where it ends; ``"none"`` when none does.
 Without it, re-segmenting demos plus corrections (where one mode took over an approach, a hold
 and a retreat) replayed the approach to the leg as a displacement from wherever the hand was.
 
@@ -235,15 +237,25 @@ def join_same_object(demo: Demonstration, segs: Sequence[Segment], starts: set[i
 
 def refine_frames(demos: Sequence[Demonstration], seg: Segmentation, arm: str,
                   frames: Sequence[str], *, radius: float = 0.05, attached_tol: float = 0.01,
-                  attached_motion: float = 0.005) -> Segmentation:
+                  attached_motion: float = 0.005, other_labels: bool = True) -> Segmentation:
     """Frames per segment for the labels whose end points cluster in no frame (module
     docstring): each of their segments gets the frame in which the most of the label's other
     segments end within ``radius`` of its end point (ties: the tighter such cluster by
     :func:`~lfdkit.segment.frames.endpoint_spread`, then the order of ``frames``), skipping
     frames it carries along (:mod:`lfdkit.segment.frames`; a segment that carries an object
-    ends where the object ends, :func:`~lfdkit.segment.frames.end_point`); ``"none"`` when no
-    other segment ends near it in any frame. ``seg`` holds ``arm``'s segments with frames
-    assigned per label (``info["frames"]``); other labels' segments are kept."""
+    ends where the object ends, :func:`~lfdkit.segment.frames.end_point`). With
+    ``other_labels``, a segment that carries an object and that no segment of its own label
+    supports gets the frame ``f`` in which the most segments of the arm's *other* labels that
+    carry the same object and whose frame is ``f`` (after the first pass) end within
+    ``radius`` of it (ties as above): a carry seen once - a correction's insertion after a
+    re-grasp, cut into a category of its own - that puts the leg where the demos' insertions
+    put it relative to the hole is a motion relative to the hole (beyond Niekum et al., who
+    assign frames per category; replayed as a displacement, the re-grasped leg missed the hole
+    by 3 cm). A motion of the empty hand keeps to its own label's support: with seed 0's
+    corrections, framing their pull-ins and re-grasps by where other categories' approaches
+    end lost 4 of 20 far layouts. ``"none"`` when no other segment ends near it in any frame.
+    ``seg`` holds ``arm``'s segments with frames assigned per label (``info["frames"]``); other
+    labels' segments are kept."""
     loose = {lab for lab, f in seg.info.get("frames", {}).items() if f == "none"}
     where = [(i, k) for i, segs in enumerate(seg.segments) for k, s in enumerate(segs)
              if str(s.label) in loose]
@@ -251,16 +263,18 @@ def refine_frames(demos: Sequence[Demonstration], seg: Segmentation, arm: str,
         return seg
     ends: dict[tuple[int, int], dict[str, np.ndarray]] = {}
     carried: dict[tuple[int, int], set[str]] = {}
-    for i in sorted({i for i, _ in where}):
+    objs: dict[tuple[int, int], str | None] = {}
+    rows = sorted({i for i, _ in where}) if not other_labels else range(len(seg.segments))
+    for i in rows:
         ts = project(demos[i], list(frames))
         for k, s in enumerate(seg.segments[i]):
-            if str(s.label) in loose:
+            if str(s.label) in loose or other_labels:
                 carried[(i, k)] = attached_frames(demos[i], ts, arm, frames, s,
                                                   attached_tol, attached_motion)
-                obj = carried_object(demos[i], s, carried[(i, k)])
+                obj = objs[(i, k)] = carried_object(demos[i], s, carried[(i, k)])
                 ends[(i, k)] = {f: end_point(demos[i], ts, arm, f, s, obj) for f in frames}
-    out = [list(segs) for segs in seg.segments]
-    for i, k in where:
+
+    def support(i: int, k: int, same: bool) -> str:
         label = str(seg.segments[i][k].label)
         best: tuple[int, float, int] | None = None
         choice = "none"
@@ -268,15 +282,27 @@ def refine_frames(demos: Sequence[Demonstration], seg: Segmentation, arm: str,
             if f in carried[(i, k)]:
                 continue
             near = [ends[key][f] for key in ends
-                    if str(seg.segments[key[0]][key[1]].label) == label
-                    and f not in carried[key]
+                    if f not in carried[key]
+                    and ((str(seg.segments[key[0]][key[1]].label) == label) if same else
+                         (str(seg.segments[key[0]][key[1]].label) != label
+                          and objs[key] == objs[(i, k)] and out[key[0]][key[1]].frame == f))
                     and float(np.linalg.norm(ends[key][f] - ends[(i, k)][f])) <= radius]
-            if len(near) < 2:
+            if len(near) < (2 if same else 1):
                 continue
             rank = (-len(near), endpoint_spread(np.array(near)), order)
             if best is None or rank < best:
                 best, choice = rank, f
-        out[i][k] = Segment(**{**out[i][k].__dict__, "frame": choice, "confidence": 0.0})
+        return choice
+
+    out = [list(segs) for segs in seg.segments]
+    for i, k in where:
+        out[i][k] = Segment(**{**out[i][k].__dict__, "frame": support(i, k, True),
+                               "confidence": 0.0})
+    if other_labels:            # against the frames the first pass gave
+        lone = {(i, k): support(i, k, False) for i, k in where
+                if out[i][k].frame == "none" and objs[(i, k)] is not None}
+        for (i, k), choice in lone.items():
+            out[i][k] = Segment(**{**out[i][k].__dict__, "frame": choice})
     return Segmentation(seg.method, list(seg.demos), out, dict(seg.info))
 
 
