@@ -310,11 +310,15 @@ class Teacher:
              frame: str = "world", control: tuple[str, ...] = POSITION3,
              force: np.ndarray | None = None, speed: float = 1.0,
              duration: float | None = None, pause: bool = True, stop: bool = True,
-             bend: bool = True, via: np.ndarray | None = None) -> None:
+             bend: bool = True, via: np.ndarray | None = None,
+             turn_frame: str | None = None) -> None:
         """A minimum-jerk motion of the end effector to ``pos`` / ``quat`` (world frame).
 
         ``frame`` is the frame the segment is annotated with (and the frame the command's
-        ``control`` / ``force`` refer to); ``speed`` scales the nominal speed. With ``via``
+        ``control`` / ``force`` refer to); ``turn_frame`` (default ``frame``) is the frame in
+        which ``quat`` is fixed, the orientation's frame in the ground truth per entity (a
+        script that turns the hand to a yaw of the world while it moves to an object);
+        ``speed`` scales the nominal speed. With ``via``
         the path is a quadratic Bezier curve that leaves towards ``via`` and arrives from it
         (one motion, without stopping: a box lifted straight up, then carried over), else a
         straight line bent sideways.
@@ -336,7 +340,8 @@ class Teacher:
         driven = [e for e, on in (("position", self._drives_position(frame, control, dist)),
                                   ("orientation", ang > 0.01)) if on]
         for e in driven:
-            self._drive(e, label, frame, tuple(control) if e == "position" else None)
+            self._drive(e, label, frame if e == "position" else (turn_frame or frame),
+                        tuple(control) if e == "position" else None)
         jitter = float(self.rng.uniform(0.9, 1.1))
         v = self.V_NOMINAL * self.style.speed * speed * jitter
         w = self.W_NOMINAL * self.style.speed * speed * jitter

@@ -126,10 +126,10 @@ class LightBulb(Task):
         regrasp) until the bulb is loose; pull it out, carry it to the box, drop it."""
         rng = teacher.rng
         bulb = self.frame_pose("bulb")
-        start_yaw = -CYCLE / 2 - 0.1
+        start_yaw = -CYCLE / 2 - 0.1     # the hand's yaws are the world's (the bulb is round)
         grasp = bulb[:3] + [0, 0, 0.005]
         teacher.move("approach bulb", grasp + [0, 0, 0.12 + rng.uniform(0, 0.04)],
-                     yaw_down(start_yaw), frame="bulb")
+                     yaw_down(start_yaw), frame="bulb", turn_frame="world")
         teacher.move("approach bulb", grasp, frame="bulb", speed=0.6)
         pull = ("position", "position", "force")
         for _ in range(6):          # until loose (at most six cycles)
@@ -138,18 +138,20 @@ class LightBulb(Task):
             teacher.turn("unscrew bulb",
                          lambda: np.r_[grasp[:2], self.frame_pose("bulb")[2] + 0.005],
                          start_yaw, sweep, until=lambda: self.loose, frame="thread",
-                         control=pull, force=np.array([0.0, 0.0, 2.0]), speed=0.7)
+                         control=pull, force=np.array([0.0, 0.0, 2.0]), speed=0.7,
+                         turn_frame="world")
             teacher.wait(0.2)
             if self.loose:
                 break
             teacher.grip("release bulb", 1.0, frame="bulb", duration=0.35)
             up = self.frame_pose("bulb")[2] + 0.005
             teacher.move("rotate back", np.r_[grasp[:2], up], yaw_down(start_yaw),
-                         frame="bulb", speed=1.2)
+                         frame="bulb", speed=1.2, turn_frame="world")
         teacher.move("pull out bulb", teacher.pose[:3] + [0, 0, 0.15], frame="holder",
                      speed=0.7)
         box = self.frame_pose("box")
         drop = np.r_[box[:2] + rng.uniform(-0.02, 0.02, 2), 0.17 + rng.uniform(0, 0.03)]
-        teacher.move("carry bulb to box", drop, yaw_down(0.0), frame="box")
+        teacher.move("carry bulb to box", drop, yaw_down(0.0), frame="box",
+                     turn_frame="world")
         teacher.grip("drop bulb into box", 1.0, frame="box", duration=0.6)
         teacher.move("retreat", drop + [0, 0, 0.1], frame="box")
