@@ -165,6 +165,35 @@ def test_a_steadily_carried_object_is_recorded_with_its_grip():
     assert back.carried == "obj" and np.allclose(back.carried_grip, carry.carried_grip)
 
 
+def test_an_object_that_turns_in_the_fingers_as_it_is_lifted_is_carried_once_it_settles():
+    """One segment closes on ``obj``, lifts it while it turns 0.5 rad in the fingers (samples
+    0-29), then carries it steadily: it is carried with the grip it settled to (a correction
+    that picked the table leg up, swung it upright and inserted it in one motion)."""
+    from lfdkit.structure.exemplar import settled_grip
+
+    demo, _ = _carry_demo()
+    obj, hand = demo.channels["objects/obj"].copy(), demo.channels["ee_pose/right"]
+    turn = np.r_[np.linspace(0.0, 0.5, 30), np.full(70, 0.5)]
+    obj[:, 3:] = Rotation.from_rotvec(np.c_[turn, 0 * turn, 0 * turn]).as_quat(
+        scalar_first=True)
+    ch = {**demo.channels, "objects/obj": obj}
+    demo = Demonstration.from_arrays(demo.t, ch)
+    k = settled_grip(obj, hand)             # from there on within 0.1 rad of the end's grip
+    assert turn[k] >= 0.5 - 0.1 > turn[k - 1]
+    assert settled_grip(obj[:40], hand[:40]) is None    # settled for less than half of it
+    (ex,), = exemplars_from_demos([demo], [[Segment(0, 100, "right:0", "target", arm="right")]],
+                                  arms=["right"], objects=["obj", "target"])
+    assert ex.carried == "obj"
+    assert np.allclose(ex.carried_grip, tf.relative(obj[k], hand[k]))
+    still = {**demo.channels, "objects/obj": demo.channels["objects/obj"].copy()}
+    still["objects/obj"][:, 2] = 0.0                             # never lifted: not carried
+    still["objects/obj"][:, 0] = 0.0
+    (ex,), = exemplars_from_demos([Demonstration.from_arrays(demo.t, still)],
+                                  [[Segment(0, 100, "right:0", "target", arm="right")]],
+                                  arms=["right"], objects=["obj", "target"])
+    assert ex.carried == ""
+
+
 def test_a_carried_object_ends_where_it_was_put_whatever_the_grip():
     """Replay's goal for a carried object (``shifted_goal``): held 8 cm further along (and
     turned about its axis), the object still ends where the demonstration put it; held as

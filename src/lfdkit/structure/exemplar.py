@@ -161,11 +161,13 @@ class Exemplar:
         rest, :func:`push_onset`); replay controls every axis by position until then.
     carried : the object the hand carries, steadily, during the segment (its frame moves with
         the hand and it travels, :func:`lfdkit.segment.frames.carried_object`; its grip changes
-        less than :data:`GRIP_STEADY`; it is held :data:`LIFTED` at the start), "" if none or
-        if the segment's frame is not shifted or lies on that object.
+        less than :data:`GRIP_STEADY`; it is held :data:`LIFTED` at the start), or one that the
+        hand picks up or turns in its fingers first and then holds steadily for at least
+        :data:`SETTLED` of the segment, lifted by then (:func:`settled_grip`); "" if none or if
+        the segment's frame is not shifted or lies on that object.
     carried_grip : ``(7,)`` the hand's pose in the carried object's frame at the segment's
-        start: replay corrects the goal by the difference of the grip it has from this one
-        (:func:`lfdkit.structure.fsa.shifted_goal`).
+        start (or where the grip settled): replay corrects the goal by the difference of the
+        grip it has from this one (:func:`lfdkit.structure.fsa.shifted_goal`).
     """
 
     demo: int
@@ -348,6 +350,30 @@ the fingers' grip changes as they lift it (a correction from it put the screw 9 
 hole)."""
 
 
+SETTLED = 0.5
+"""The least fraction of a segment that a grip which settles on the way must be held steadily
+for (:func:`settled_grip`)."""
+
+
+def settled_grip(obj: np.ndarray, hand: np.ndarray, *, steady: tuple[float, float] = GRIP_STEADY,
+                 fraction: float = SETTLED) -> int | None:
+    """The sample from which an object's grip stays within ``steady`` ``(m, rad)`` of its grip
+    at the end, given the object's and the hand's poses ``(n, 7)`` over a segment; None if that
+    is less than ``fraction`` of the segment. A hand that closes on a leg, lifts it and swings
+    it upright turns it in its fingers on the way (0.8 rad in a correction of the table leg),
+    then carries it steadily to the hole: from that sample on, the leg is carried."""
+    obj, hand = np.asarray(obj, dtype=float), np.asarray(hand, dtype=float)
+    n = len(obj)
+    end = tf.relative(obj[-1], hand[-1])
+    k = n - 1
+    while k > 0:
+        c = tf.relative(end, tf.relative(obj[k - 1], hand[k - 1]))
+        if np.linalg.norm(c[:3]) >= steady[0] or tf.as_rotation(c).magnitude() >= steady[1]:
+            break
+        k -= 1
+    return k if n - k >= fraction * n else None
+
+
 def push_onset(t: np.ndarray, pose: np.ndarray, wrench: np.ndarray, force: np.ndarray, *,
                tare: np.ndarray | None = None, threshold: float = FORCE_THRESHOLD,
                rest_radius: float = 0.001) -> float:
@@ -433,6 +459,13 @@ def exemplars_from_demos(demos: Sequence[Demonstration],
                             tf.as_rotation(change).magnitude() < GRIP_STEADY[1] and \
                             obj_z[a] - obj_z[0] > LIFTED:
                         carried, grip0 = obj, g0
+                    else:       # picked up or turned in the fingers first: once it settles
+                        held = settled_grip(demo.channels[f"objects/{obj}"][a:b],
+                                            demo.channels[f"ee_pose/{arm}"][a:b])
+                        if held is not None and obj_z[a + held] - obj_z[0] > LIFTED:
+                            carried = obj
+                            grip0 = tf.relative(demo.channels[f"objects/{obj}"][a + held],
+                                                demo.channels[f"ee_pose/{arm}"][a + held])
             seq.append(Exemplar(
                 demo=i, index=k, start=a, end=b, label=str(s.label), arm=arm, frame=frame,
                 t=demo.t[a:b] - demo.t[a],
