@@ -274,32 +274,39 @@ def refine_frames(demos: Sequence[Demonstration], seg: Segmentation, arm: str,
                 obj = objs[(i, k)] = carried_object(demos[i], s, carried[(i, k)])
                 ends[(i, k)] = {f: end_point(demos[i], ts, arm, f, s, obj) for f in frames}
 
-    def support(i: int, k: int, same: bool) -> str:
-        label = str(seg.segments[i][k].label)
+    out = [list(segs) for segs in seg.segments]
+
+    def same_label(me: tuple[int, int], key: tuple[int, int], f: str) -> bool:
+        return str(seg.segments[key[0]][key[1]].label) == str(seg.segments[me[0]][me[1]].label)
+
+    def other_carry(me: tuple[int, int], key: tuple[int, int], f: str) -> bool:
+        """Another label's segment that carries the same object and has frame ``f``."""
+        return (not same_label(me, key, f) and objs[key] == objs[me]
+                and out[key[0]][key[1]].frame == f)
+
+    def support(me: tuple[int, int], peer, least: int) -> str:
+        """The frame in which the most ``peer`` segments (at least ``least``, ``me``
+        included when it is one) end within ``radius`` of ``me``'s end; "none" if none."""
         best: tuple[int, float, int] | None = None
         choice = "none"
         for order, f in enumerate(frames):
-            if f in carried[(i, k)]:
+            if f in carried[me]:
                 continue
             near = [ends[key][f] for key in ends
-                    if f not in carried[key]
-                    and ((str(seg.segments[key[0]][key[1]].label) == label) if same else
-                         (str(seg.segments[key[0]][key[1]].label) != label
-                          and objs[key] == objs[(i, k)] and out[key[0]][key[1]].frame == f))
-                    and float(np.linalg.norm(ends[key][f] - ends[(i, k)][f])) <= radius]
-            if len(near) < (2 if same else 1):
+                    if f not in carried[key] and peer(me, key, f)
+                    and float(np.linalg.norm(ends[key][f] - ends[me][f])) <= radius]
+            if len(near) < least:
                 continue
             rank = (-len(near), endpoint_spread(np.array(near)), order)
             if best is None or rank < best:
                 best, choice = rank, f
         return choice
 
-    out = [list(segs) for segs in seg.segments]
     for i, k in where:
-        out[i][k] = Segment(**{**out[i][k].__dict__, "frame": support(i, k, True),
+        out[i][k] = Segment(**{**out[i][k].__dict__, "frame": support((i, k), same_label, 2),
                                "confidence": 0.0})
     if other_labels:            # against the frames the first pass gave
-        lone = {(i, k): support(i, k, False) for i, k in where
+        lone = {(i, k): support((i, k), other_carry, 1) for i, k in where
                 if out[i][k].frame == "none" and objs[(i, k)] is not None}
         for (i, k), choice in lone.items():
             out[i][k] = Segment(**{**out[i][k].__dict__, "frame": choice})

@@ -318,10 +318,9 @@ class Teacher:
         ``control`` / ``force`` refer to); ``turn_frame`` (default ``frame``) is the frame in
         which ``quat`` is fixed, the orientation's frame in the ground truth per entity (a
         script that turns the hand to a yaw of the world while it moves to an object);
-        ``speed`` scales the nominal speed. With ``via``
-        the path is a quadratic Bezier curve that leaves towards ``via`` and arrives from it
-        (one motion, without stopping: a box lifted straight up, then carried over), else a
-        straight line bent sideways.
+        ``speed`` scales the nominal speed. With ``via`` the path is a quadratic Bezier curve
+        that leaves towards ``via`` and arrives from it (one motion, without stopping: a box
+        lifted straight up, then carried over), else a straight line bent sideways.
         """
         self._segment(label, frame, tuple(control))
         self._scripted = None

@@ -451,21 +451,19 @@ def exemplars_from_demos(demos: Sequence[Demonstration],
                 obj = carried_object(demo, s, attached_frames(demo, ts, arm, list(demo.objects),
                                                               Segment(a, b, s.label, arm=arm)))
                 if obj is not None and demo.frame(frame).parent != obj:
-                    g0, g1 = (tf.relative(demo.channels[f"objects/{obj}"][j],
-                                          demo.channels[f"ee_pose/{arm}"][j]) for j in (a, b - 1))
+                    held_obj = demo.channels[f"objects/{obj}"]
+                    g0, g1 = (tf.relative(held_obj[j], pose[j - a]) for j in (a, b - 1))
                     change = tf.relative(g0, g1)
-                    obj_z = demo.channels[f"objects/{obj}"][:, 2]
+                    obj_z = held_obj[:, 2]
                     if np.linalg.norm(change[:3]) < GRIP_STEADY[0] and \
                             tf.as_rotation(change).magnitude() < GRIP_STEADY[1] and \
                             obj_z[a] - obj_z[0] > LIFTED:
                         carried, grip0 = obj, g0
                     else:       # picked up or turned in the fingers first: once it settles
-                        held = settled_grip(demo.channels[f"objects/{obj}"][a:b],
-                                            demo.channels[f"ee_pose/{arm}"][a:b])
+                        held = settled_grip(held_obj[a:b], pose)
                         if held is not None and obj_z[a + held] - obj_z[0] > LIFTED:
                             carried = obj
-                            grip0 = tf.relative(demo.channels[f"objects/{obj}"][a + held],
-                                                demo.channels[f"ee_pose/{arm}"][a + held])
+                            grip0 = tf.relative(held_obj[a + held], pose[held])
             seq.append(Exemplar(
                 demo=i, index=k, start=a, end=b, label=str(s.label), arm=arm, frame=frame,
                 t=demo.t[a:b] - demo.t[a],
