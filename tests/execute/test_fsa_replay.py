@@ -12,6 +12,7 @@ from lfdkit.data.synthetic import minimum_jerk
 from lfdkit.execute.fsa_replay import FSA_REASONS, plan_exemplar, replay
 from lfdkit.sim.types import Command, Observation
 from lfdkit.structure import ASM, FSA, Skill, exemplars_from_demos
+from lfdkit.structure.exemplar import Exemplar
 
 DT = 0.02
 DOWN = np.array([0.0, 1.0, 0.0, 0.0])
@@ -516,6 +517,78 @@ def test_a_carried_object_that_slips_in_the_hand_still_ends_where_it_was_put(fol
         assert err < 0.002 and angle < 0.5
     else:
         assert err > 0.008 and angle > 4.0
+
+
+def _regripped(demo, seg, *, free=0.7, contact_deg=0.0):
+    """``demo`` whose grip changes steadily over the first ``free`` of the carry ``seg`` (the
+    object slides 5 mm and turns 4 degrees in the fingers), then holds; once the hand is at
+    rest the object turns ``contact_deg`` more (a contact turning it). Also returns the grips
+    at the carry's start and as the hand comes to rest."""
+    from lfdkit.structure.exemplar import final_rest
+
+    obj, hand = demo.channels["objects/obj"], demo.channels["ee_pose/right"].copy()
+    grip0 = tf.relative(obj[seg.start], hand[seg.start])
+    n = seg.end - seg.start
+    rest = final_rest(hand[seg.start:seg.end])
+    assert free * n < rest < n - 3
+    for k in range(n):
+        f = min(1.0, k / (free * n))
+        c = np.radians(contact_deg) * max(0, k - rest) / (n - 1 - rest)
+        turn = np.r_[0.005 * f, 0.0, 0.0, np.cos(np.radians(2.0 * f) + c / 2),
+                     np.sin(np.radians(2.0 * f) + c / 2), 0.0, 0.0]
+        hand[seg.start + k] = tf.compose(obj[seg.start + k], tf.compose(grip0, turn))
+    return (Demonstration.from_arrays(demo.t, {**demo.channels, "ee_pose/right": hand}),
+            grip0, tf.relative(obj[seg.start + rest], hand[seg.start + rest]))
+
+
+def test_a_carried_object_whose_demonstrated_grip_changed_ends_where_it_was_put(monkeypatch):
+    """In the demonstration the object turns 4 degrees in the fingers and slides 5 mm while it
+    is carried (within ``GRIP_STEADY``: still carried); in the replay it does not. Re-aimed at
+    every step against the demonstrated grip at the carry's end, it ends where the
+    demonstration put it; compared with the grip at the carry's start (``at_end=False``, how
+    replay aimed before), it ends off by the demonstrated change. A contact that turns the
+    object in the fingers once the hand is at rest does not change the carry's end grip."""
+    import lfdkit.execute.fsa_replay as fr
+    from lfdkit.structure.fsa import shifted_goal
+
+    demo, seg = _carry()
+    want = demo.channels["objects/obj"][-1]           # the demo's own end, above the target
+    demo, grip0, grip1 = _regripped(demo, seg)
+    seqs = exemplars_from_demos([demo], [[seg]], arms=["right"], objects=["obj", "target"])
+    ex = seqs[0][0]
+    assert ex.carried == "obj"
+    assert np.allclose(ex.carried_grip, grip0) and np.allclose(ex.carried_grip_end, grip1)
+    assert tf.as_rotation(tf.relative(grip0, grip1)).magnitude() > np.radians(3.9)
+    assert np.allclose(Exemplar.from_dict(ex.to_dict()).carried_grip_end, ex.carried_grip_end)
+    fsa = FSA.build(seqs, arms=["right"], objects=["obj", "target"])
+    errors = {}
+    for at_end in (True, False):
+        world = SlippingWorld(demo.channels["ee_pose/right"][seg.start], grip0, after=-1)
+        with monkeypatch.context() as m:
+            if not at_end:
+                m.setattr(fr, "shifted_goal", lambda *a, **k: shifted_goal(*a, **{
+                    **k, "at_end": False}))
+            r = replay(fsa, world, command_type=Command)
+        assert r.names == ["right:1"]
+        got = world.obj()
+        errors[at_end] = (np.linalg.norm(got[:3] - want[:3]),
+                          np.degrees(tf.as_rotation(tf.relative(want, got)).magnitude()))
+    assert errors[True][0] < 0.001 and errors[True][1] < 0.3
+    assert errors[False][0] > 0.004 and errors[False][1] > 3.5
+    touched, _, before = _regripped(_carry()[0], seg, contact_deg=3.0)
+    ex = exemplars_from_demos([touched], [[seg]], arms=["right"],
+                              objects=["obj", "target"])[0][0]
+    assert np.allclose(ex.carried_grip_end, before)
+    last = tf.relative(touched.channels["objects/obj"][-1], touched.channels["ee_pose/right"][-1])
+    assert tf.as_rotation(tf.relative(before, last)).magnitude() > np.radians(2.9)
+
+
+def test_an_exemplar_saved_without_its_end_grip_loads_with_the_start_grip():
+    demo, seg = _carry()
+    ex = exemplars_from_demos([demo], [[seg]], arms=["right"], objects=["obj", "target"])[0][0]
+    d = ex.to_dict()
+    del d["carried_grip_end"]
+    assert np.allclose(Exemplar.from_dict(d).carried_grip_end, ex.carried_grip)
 
 
 @pytest.mark.parametrize("symmetric", [True, False])

@@ -21,7 +21,10 @@ Per trial the failure reason is one of: "misclassified transition" (an end reach
 a wrong successor), "infinite loop" (a node entered more often than any demo did twice over),
 "missed grasp" (the right hand never picked the leg up: never held it with its centre 2 cm above
 where it lay when the trial began; a grasp that closed on the leg's edge and let it slip is a
-miss, though the fingers touched it), "timeout".
+miss, though the fingers touched it), "timeout". Each trial also records ``screwed``, how far
+the leg was screwed in at the end as a fraction of tight (``TableLeg.depth / TIGHT_DEPTH``; 0
+where the thread never engaged; success needs ``1 - 0.0005 / TIGHT_DEPTH``, 0.957), and
+``upright`` (the leg's tilt below ``UPRIGHT_TOL``): which failures were near misses.
 
 Assists (``assists=True``, the paper's operator who nudged the object when the robot stalled near
 its goal): when the right hand starts closing within 5 cm of the leg's axis but not around it,
@@ -216,6 +219,7 @@ def replay_trial(skill: Skill, family: str, seed: int, *, assists: bool = False,
     ``reason``, ``assists``, ``nodes``, ``seconds`` (and ``rollout`` when ``record``)."""
     from lfdkit.execute.fsa_replay import replay
     from lfdkit.sim import Command, make_task
+    from lfdkit.sim.tasks.table_leg import TIGHT_DEPTH, UPRIGHT_TOL
 
     t0 = time.perf_counter()
     task = make_task(skill.task, family=family)
@@ -224,6 +228,8 @@ def replay_trial(skill: Skill, family: str, seed: int, *, assists: bool = False,
     r = replay(skill, world, command_type=Command, max_seconds=max_seconds, record=record)
     out = {"family": family, "seed": int(seed), "success": bool(r.success), "reason": r.reason,
            "assists": world.assists, "nodes": list(r.names),
+           "screwed": round(float(task.depth) / TIGHT_DEPTH, 3),
+           "upright": bool(task.tilt() < UPRIGHT_TOL),
            "seconds": round(time.perf_counter() - t0, 2)}
     if record:
         out["rollout"] = r

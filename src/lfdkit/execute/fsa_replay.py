@@ -33,7 +33,8 @@ At each node:
    the object, not the hand, and the object may shift in the fingers on the way (a leg held by
    friction pivots as it is swung over the hole): at every control step its goal is recomputed
    with the grip the hand has then (:func:`~lfdkit.structure.fsa.shifted_goal` with the current
-   hand and object poses, the frame as planned), blended in the same way, until the plan's time
+   hand and object poses, the frame as planned, compared with the demonstrated grip where the
+   carry ended, ``at_end``), blended in the same way, until the plan's time
    of the push (``Exemplar.force_from``) or its end: from there the object is in contact, and
    what turns it in the fingers is the contact (a thread drawing the leg upright), not a grip to
    correct for. The teacher measures its grip again before each move; planned once with the grip
@@ -354,7 +355,8 @@ def replay(skill_or_structure: Any, world: Any, *, command_type: type | None = N
             j = min(k, n_steps - 1)
             if regrip and k < k_grip:   # the object shifted in the hand: aim it anew
                 now = shifted_goal(ex, frame_at_plan, np.asarray(obs.ee_pose[ex.arm], float),
-                                   frame_pose(ex.carried, obs), axisymmetric=symmetric)
+                                   frame_pose(ex.carried, obs), axisymmetric=symmetric,
+                                   at_end=True)
                 shift = now[:3] - planned[:3]
                 turn = (tf.as_rotation(now) * planned_rot).as_rotvec()
             elif follow and not regrip and grips[j] >= 0.5:   # an open hand: its frame moves

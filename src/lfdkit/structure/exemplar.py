@@ -191,8 +191,16 @@ class Exemplar:
         :data:`SETTLED` of the segment, lifted by then (:func:`settled_grip`); "" if none or if
         the segment's frame is not shifted or lies on that object.
     carried_grip : ``(7,)`` the hand's pose in the carried object's frame at the segment's
-        start (or where the grip settled): replay corrects the goal by the difference of the
-        grip it has from this one (:func:`lfdkit.structure.fsa.shifted_goal`).
+        start (or where the grip settled): a goal planned once, at the start, is corrected by
+        the difference of the grip the hand has from this one
+        (:func:`lfdkit.structure.fsa.shifted_goal`).
+    carried_grip_end : ``(7,)`` the same where the carry ends, as the hand comes to its final
+        rest (:func:`final_rest`; default ``carried_grip``). Replay re-aims the carried object
+        with the grip the hand has at every step, so it compares that grip with this one: the
+        object then ends where the demonstration put it, however the demonstrated grip changed
+        on the way. Not the last sample's grip: there the contact has turned the object in the
+        fingers (a leg's screw straightened by the bottom of its hole, 3 degrees in a table leg
+        correction), which says nothing of how it was carried there.
     """
 
     demo: int
@@ -212,6 +220,11 @@ class Exemplar:
     force_from: float = 0.0
     carried: str = ""
     carried_grip: np.ndarray = field(default_factory=lambda: tf.IDENTITY.copy())
+    carried_grip_end: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.carried_grip_end is None:
+            self.carried_grip_end = np.array(self.carried_grip, dtype=float)
 
     @property
     def length(self) -> int:
@@ -235,8 +248,10 @@ class Exemplar:
 
     _ARRAYS = (("t", 1, None), ("pose", 2, 7), ("gripper", 2, 1), ("frame_pose", 1, 7),
                ("first_obs", 1, None), ("last_obs", 1, None), ("force", 1, 3),
-               ("carried_grip", 1, 7))
+               ("carried_grip", 1, 7), ("carried_grip_end", 1, 7))
     _OPTIONAL = {"force": np.zeros(3), "carried_grip": tf.IDENTITY}
+    """Defaults of arrays a file may lack; a missing ``carried_grip_end`` is ``carried_grip``
+    (files written before it existed)."""
 
     def to_dict(self) -> dict[str, Any]:
         d: dict[str, Any] = {"demo": int(self.demo), "index": int(self.index),
@@ -265,7 +280,8 @@ class Exemplar:
                 raise StructureError(f"{where}.{name}", f"expected a string, got {v!r}")
             kw[name] = v
         for name, ndim, width in cls._ARRAYS:
-            v = d.get(name, cls._OPTIONAL.get(name))
+            v = d.get(name, kw["carried_grip"] if name == "carried_grip_end"
+                      else cls._OPTIONAL.get(name))
             try:
                 a = np.array(v, dtype=float)
             except (TypeError, ValueError):
@@ -521,7 +537,7 @@ def exemplars_from_demos(demos: Sequence[Demonstration],
             force = (contact_force(demo.t[a:b], pose, demo.channels[f"wrench/{arm}"][a:b],
                                    tare=demo.channels[f"wrench/{arm}"][0])
                      if f"wrench/{arm}" in demo.channels else np.zeros(3))
-            carried, grip0 = "", tf.IDENTITY.copy()
+            carried, grip0, grip1 = "", tf.IDENTITY.copy(), None
             if ts is not None and frame not in UNSHIFTED_FRAMES:
                 obj = carried_object(demo, s, attached_frames(demo, ts, arm, list(demo.objects),
                                                               Segment(a, b, s.label, arm=arm)))
@@ -539,15 +555,19 @@ def exemplars_from_demos(demos: Sequence[Demonstration],
                         if held is not None and obj_z[a + held] - obj_z[0] > LIFTED:
                             carried = obj
                             grip0 = tf.relative(held_obj[a + held], pose[held])
+            force_from = push_onset(demo.t[a:b], pose, demo.channels[f"wrench/{arm}"][a:b], force,
+                                    tare=demo.channels[f"wrench/{arm}"][0]) \
+                if np.any(force) else 0.0
+            if carried:     # the grip as the hand comes to rest, before contact turns it
+                j = final_rest(pose)
+                grip1 = tf.relative(demo.channels[f"objects/{carried}"][a + j], pose[j])
             seq.append(Exemplar(
                 demo=i, index=k, start=a, end=b, label=str(s.label), arm=arm, frame=frame,
                 t=demo.t[a:b] - demo.t[a],
                 pose=tf.quat_continuity(demo.channels[f"ee_pose/{arm}"][a:b]),
                 gripper=np.array(grip, dtype=float), frame_pose=np.asarray(fpose, dtype=float),
                 first_obs=feats[a].copy(), last_obs=feats[b - 1].copy(),
-                force=force, force_from=push_onset(
-                    demo.t[a:b], pose, demo.channels[f"wrench/{arm}"][a:b], force,
-                    tare=demo.channels[f"wrench/{arm}"][0]) if np.any(force) else 0.0,
-                carried=carried, carried_grip=grip0))
+                force=force, force_from=force_from,
+                carried=carried, carried_grip=grip0, carried_grip_end=grip1))
         out.append(seq)
     return out

@@ -560,7 +560,7 @@ def _exemplars(seqs: Any) -> list[list[Exemplar]]:
 def shifted_goal(ex: Exemplar, frame_now: np.ndarray | None,
                  start: np.ndarray | None = None,
                  carried_now: np.ndarray | None = None, *,
-                 axisymmetric: bool = False) -> np.ndarray:
+                 axisymmetric: bool = False, at_end: bool = False) -> np.ndarray:
     """The exemplar's final pose carried along with its frame: ``F_now * F_end^-1 * pose[-1]``
     ``(7,)`` (Sec. IV-C); "torso"/"world", or ``frame_now`` None, give ``pose[-1]``.
 
@@ -577,6 +577,15 @@ def shifted_goal(ex: Exemplar, frame_now: np.ndarray | None,
     ended in the demonstration (the grip changing along the way as it did there). With the
     demonstrated grip this is the goal above; a leg re-grasped 8 cm further along it still ends
     with its screw in the hole.
+
+    ``at_end``: ``G_0`` is the grip where the carry ends (``ex.carried_grip_end``, as the hand
+    comes to rest), the goal ``g * G_end^-1 G``, so that the object ends where it ended in the
+    demonstration with the grip ``G``, however the grip changed on the way. Right for a goal
+    recomputed with the grip the hand has at every step up to the carry's end, as replay
+    does; the default (the grip at the start) for a goal planned once, at the start. Replay
+    re-aimed against the start's grip put the table leg's screw 12 mm beside the hole's axis,
+    on its rim: the demonstrated leg had slid 3-4 mm and turned 1.1 degrees in the fingers on
+    its way to the hole.
 
     ``axisymmetric`` (the task is indifferent to how the carried object is turned about its
     frame's z axis, a screw): it may end turned about that axis by any angle ``phi``, and the
@@ -595,10 +604,11 @@ def shifted_goal(ex: Exemplar, frame_now: np.ndarray | None,
     goal = tf.compose(np.asarray(frame_now, dtype=float), ex.goal_offset)
     if ex.carried and start is not None and carried_now is not None:
         grip = tf.relative(np.asarray(carried_now, dtype=float), np.asarray(start, dtype=float))
+        grip0 = ex.carried_grip_end if at_end else ex.carried_grip
         if axisymmetric:
-            turn = Rotation.from_euler("z", symmetric_turn(ex.carried_grip, grip))
+            turn = Rotation.from_euler("z", symmetric_turn(grip0, grip))
             grip = tf.compose(np.r_[0.0, 0.0, 0.0, turn.as_quat(scalar_first=True)], grip)
-        goal = tf.compose(goal, tf.relative(ex.carried_grip, grip))
+        goal = tf.compose(goal, tf.relative(grip0, grip))
     return goal
 
 
