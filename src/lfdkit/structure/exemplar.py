@@ -199,8 +199,8 @@ class Exemplar:
         with the grip the hand has at every step, so it compares that grip with this one: the
         object then ends where the demonstration put it, however the demonstrated grip changed
         on the way. Not the last sample's grip: there the contact has turned the object in the
-        fingers (a leg's screw straightened by the bottom of its hole, 3 degrees in a table leg
-        correction), which says nothing of how it was carried there.
+        fingers (a leg's screw straightened by the bottom of its hole, a further 2.7 degrees in a
+        table leg correction), which says nothing of how it was carried there.
     """
 
     demo: int
