@@ -166,3 +166,38 @@ def test_a_small_turn_is_the_rest_of_the_motion_before_it():
     assert abs(b[0] - starts[0]) <= 3 and abs(b[1] - starts[2]) <= 3, (b, starts)
     finer = ZVC(min_path={"orientation": 0.05}).fit([demo]).boundaries(demo, "right")
     assert len(finer["orientation"]) == 3, finer
+
+
+def _paused(turn_deg: float, pause: float = 0.2, hz: float = 100.0) -> Demonstration:
+    """A 0.2 m move that stops halfway for ``pause`` s and goes on ``turn_deg`` degrees off
+    its way (0: straight on), then rests 0.3 s."""
+    a, b = np.zeros(3), np.array([0.1, 0.0, 0.0])
+    th = np.radians(turn_deg)
+    c = b + 0.1 * np.array([np.cos(th), np.sin(th), 0.0])
+    pos = np.concatenate([minimum_jerk(a, b, 60), np.tile(b, (int(pause * hz), 1)),
+                          minimum_jerk(b, c, 60), np.tile(c, (30, 1))])
+    n = len(pos)
+    return Demonstration.from_arrays(
+        np.arange(n) / hz, {"ee_pose/right": np.c_[pos, np.tile([1.0, 0, 0, 0], (n, 1))],
+                            "wrench/right": np.zeros((n, 6)), "gripper/right": np.ones(n)})
+
+
+def test_a_motion_that_pauses_and_goes_on_its_way_is_one_segment():
+    """A stop halfway joins the two halves; a pause at which the motion turns, or a long
+    rest, stays a boundary; with the rule off every pause is one."""
+    straight = _paused(0.0)
+    assert ZVC().fit([straight]).boundaries(straight, "right")["position"] == []
+    off = ZVC(pause_cos=None).fit([straight]).boundaries(straight, "right")["position"]
+    assert len(off) == 1 and abs(off[0] - 80) <= 10, off
+    for d in (_paused(60.0), _paused(0.0, pause=1.0)):
+        got = ZVC().fit([d]).boundaries(d, "right")["position"]
+        assert len(got) == 1, got
+
+
+def test_a_pause_cosine_outside_minus_one_to_one_is_an_error():
+    import pytest
+
+    from lfdkit.errors import LfdkitError
+
+    with pytest.raises(LfdkitError, match="pause_cos must lie in"):
+        ZVC(pause_cos=1.5).fit([])
