@@ -91,3 +91,19 @@ def test_integrate_rotation_error_adds_the_scaled_rotation_vector_and_clips_it()
                                               actual.as_quat(scalar_first=True), 0.01, 0.005)
         np.testing.assert_allclose(np.linalg.norm(clipped), 0.005)
         np.testing.assert_allclose(clipped / 0.005, want / np.linalg.norm(want))
+
+
+def test_turn_pose_turns_the_orientation_in_world_axes_and_keeps_the_position():
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        r = Rotation.random(random_state=rng)
+        pose = np.r_[rng.normal(size=3), r.as_quat(scalar_first=True)]
+        v = rng.normal(0.0, 0.5, 3)
+        got = tf.turn_pose(pose, v)
+        np.testing.assert_array_equal(got[:3], pose[:3])
+        # independent: the matrix exp([v]x) R (Rodrigues' formula)
+        th = np.linalg.norm(v)
+        k = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]]) / th
+        turn = np.eye(3) + np.sin(th) * k + (1 - np.cos(th)) * k @ k
+        np.testing.assert_allclose(Rotation.from_quat(got[3:], scalar_first=True).as_matrix(),
+                                   turn @ r.as_matrix(), atol=1e-12)

@@ -31,6 +31,7 @@ __all__ = [
     "slerp",
     "to_matrix",
     "transform_points",
+    "turn_pose",
 ]
 
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
@@ -171,6 +172,18 @@ def integrate_rotation_error(acc: np.ndarray, target: np.ndarray, actual: np.nda
     out = np.asarray(acc, dtype=float) + rate * err
     size = float(np.linalg.norm(out))
     return out * (limit / size) if size > limit else out
+
+
+def turn_pose(pose: np.ndarray, rotvec: np.ndarray) -> np.ndarray:
+    """``pose (7,)`` with its orientation turned by the rotation vector ``rotvec (3,)``
+    (world axes, about the pose's own position): ``R = exp(rotvec) R_pose``.
+
+    >>> np.round(turn_pose(IDENTITY, [0.0, 0.0, np.pi / 2]), 4).tolist()
+    [0.0, 0.0, 0.0, 0.7071, 0.0, 0.0, 0.7071]
+    """
+    out = np.array(pose, dtype=float)
+    out[3:] = (Rotation.from_rotvec(rotvec) * as_rotation(out)).as_quat(scalar_first=True)
+    return out
 
 
 def quat_continuity(q: np.ndarray) -> np.ndarray:

@@ -71,7 +71,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from lfdkit.data import transforms as tf
 from lfdkit.data.demonstration import Demonstration
@@ -435,10 +434,7 @@ def _moved(pose: np.ndarray, shift: np.ndarray, turn: np.ndarray, w: float) -> n
     vector ``turn (3,)`` (world axes)."""
     out = np.array(pose, dtype=float)
     out[:3] += w * shift
-    if np.any(turn):
-        out[3:] = (Rotation.from_rotvec(w * turn) * tf.as_rotation(out)).as_quat(
-            scalar_first=True)
-    return out
+    return tf.turn_pose(out, w * turn) if np.any(turn) else out
 
 
 def _reached(pose: np.ndarray, target: np.ndarray, tol: float, angle: float) -> bool:

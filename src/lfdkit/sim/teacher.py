@@ -47,7 +47,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from lfdkit.data import transforms as tf
 from lfdkit.data.demonstration import ENTITY_TRUTH, TRUTH, Demonstration
@@ -165,9 +164,7 @@ class Teacher:
             self._wrist_comp = tf.integrate_rotation_error(
                 self._wrist_comp, world_pose, self._last_obs.ee_pose[self.arm],
                 self._wrist_gain * self.task.dt, WRIST_COMP_MAX)
-        q = (Rotation.from_rotvec(self._wrist_comp) * tf.as_rotation(world_pose)).as_quat(
-            scalar_first=True)
-        return np.concatenate([world_pose[:3], q])
+        return tf.turn_pose(world_pose, self._wrist_comp)
 
     # --------------------------------------------------------------- recording
     def start(self) -> None:
