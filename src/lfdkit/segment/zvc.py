@@ -204,7 +204,8 @@ def _merge_pauses(bounds: list[int], x: np.ndarray, contact: Sequence[int], min_
     the segment before it and the one after it each travel at least ``min_path`` (``x (T,
     3)``: position or rotation vector), their displacements make a cosine of at least
     ``min_cos``, the rest between them (``speed`` below ``threshold``) is at most ``max_rest``
-    samples long, and no contact changed there (``contact``: those indices). A hand that
+    samples long, and no contact changed in the first of them or at the crossing
+    (``contact``: those indices). A hand that
     stops halfway for a moment runs one primitive; the two halves each converge to a point
     on the way, and an attractor model gives the first half a primitive of its own."""
     edges = [0, *bounds, len(x)]
@@ -213,8 +214,8 @@ def _merge_pauses(bounds: list[int], x: np.ndarray, contact: Sequence[int], min_
     for b, c in zip(edges[1:-1], edges[2:], strict=True):
         d1, d2 = x[b] - x[a], x[c - 1] - x[b]
         n1, n2 = float(np.linalg.norm(d1)), float(np.linalg.norm(d2))
-        rest = b - a - int(np.flatnonzero(speed[a:b] > threshold)[-1]) - 1 \
-            if np.any(speed[a:b] > threshold) else b - a
+        moving = np.flatnonzero(speed[a:b] > threshold)
+        rest = b - a - (int(moving[-1]) + 1 if moving.size else 0)
         paused = (n1 >= min_path and n2 >= min_path and rest <= max_rest
                   and float(d1 @ d2) >= min_cos * n1 * n2
                   and not any(a < i <= b for i in contact))
