@@ -176,6 +176,23 @@ def test_initial_clusters_compare_segment_ends_in_their_closest_frame():
     assert lab[1] not in (lab[0], lab[2])
 
 
+def test_initial_clusters_tell_a_press_from_an_approach_to_the_same_point():
+    """The position entity's segments carry the force (scaled) beside the position: three
+    segments end at rest on a point, three end on it pressing (4 N, 0.1 scaled); compared
+    on the position alone they are one cluster."""
+    from lfdkit.segment.dnd_hmm import _Obs, _frame_clusters
+
+    rng = np.random.default_rng(2)
+    obs = []
+    for i in range(6):
+        end = np.r_[rng.normal(0, 0.002, 3), 0.0, 0.0, 0.1 if i >= 3 else 0.0]
+        x = [np.stack([end + np.r_[0.0, 0.0, 0.1, 0.0, 0.0, 0.0], end])]
+        v = [np.tile(np.r_[0.0, 0.0, -0.1, 0.0, 0.0, 0.0], (2, 1))]
+        obs.append(_Obs(0, 0, 2, x, v, np.zeros((1, 3))))
+    lab = _frame_clusters(obs, 2)
+    assert len(set(lab[:3])) == 1 and len(set(lab[3:])) == 1 and lab[0] != lab[3]
+
+
 def test_an_attached_frame_explains_a_segment_worse_than_any_other():
     from lfdkit.segment.dnd import DirectionalNormal
     from lfdkit.segment.dnd_hmm import ATTACHED, DNDHMM

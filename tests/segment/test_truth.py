@@ -73,7 +73,7 @@ def test_the_teacher_records_each_entity_with_its_motions():
     assert ok
     pos = entity_truth(d, "position")
     # the approach stops above the bulb, then descends: two primitives of one sub-task
-    assert [s.label for s in pos[:2]] == ["approach bulb [bulb]", "approach bulb [bulb] (2)"]
+    assert [s.label for s in pos[:2]] == ["approach bulb [holder]", "approach bulb [bulb] (2)"]
     assert pos[0].start == 0 and pos[-1].end == len(d)
     hand = entity_truth(d, "hand")
     assert [s.label for s in hand][:3] == ["open", "close", "open"]
@@ -88,12 +88,13 @@ def test_a_primitive_run_again_keeps_its_name():
 
     d, ok = teach("light_bulb", 2)          # two unscrew cycles
     assert ok
-    # holding the bulb while releasing it and turning back is the primitive that brought the
-    # hand onto it (same frame, control and goal), not a primitive of its own
+    # holding the bulb while releasing it and turning back, and holding it once it gave, are
+    # the primitive that brought the hand onto it (same frame, control and goal), not
+    # primitives of their own; the pull-out returns to where the approach hovered
     assert [s.label for s in entity_truth(d, "position")] == [
-        "approach bulb [bulb]", "approach bulb [bulb] (2)", "unscrew bulb [thread]",
-        "approach bulb [bulb] (2)", "unscrew bulb [thread]", "pull out bulb [holder]",
-        "carry bulb to box [box]", "retreat [box]"]
+        "approach bulb [holder]", "approach bulb [bulb] (2)", "unscrew bulb [thread]",
+        "approach bulb [bulb] (2)", "unscrew bulb [thread]", "approach bulb [bulb] (2)",
+        "approach bulb [holder]", "carry bulb to box [box]", "retreat [box]"]
 
 
 def test_the_hand_truth_follows_every_change_of_the_commanded_opening():
@@ -118,4 +119,4 @@ def test_a_turn_to_a_yaw_of_the_world_is_recorded_in_the_world_frame():
         "unscrew bulb [world]", "carry bulb to box [world]"]
     assert {s.frame for s in ori} == {"world"}
     # the position keeps the frames the hand moves in
-    assert entity_truth(d, "position")[0].frame == "bulb"
+    assert entity_truth(d, "position")[0].frame == "holder"

@@ -213,11 +213,11 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
             stuck_factor: float = 4.0, min_stuck_seconds: float = 3.0,
             undecided_probability: float = 0.4, undecided_seconds: float = 2.0,
             saturation_error: float = 0.25, saturation_seconds: float = 1.5,
-            end_tolerance: float = 0.005, arrive_tolerance: float | None = 0.005,
+            end_tolerance: float = 0.002, arrive_tolerance: float | None = 0.002,
             orientation_tolerance: float = 0.05, blocked_tolerance: float | None = 0.015,
             rest_speed: float = 0.005,
             hand_rest: float = 0.2, hand_settle: float = 0.2, goal_ends: bool = True,
-            edge_goals: bool = True, record: bool = True) -> Rollout:
+            edge_goals: bool = True, turn_angle: float = 0.5, record: bool = True) -> Rollout:
     """Run ``skill`` in ``world`` (already reset) and return the :class:`Rollout`.
 
     Limits: ``max_seconds`` (default three times the longest demonstration); a node held longer
@@ -316,6 +316,18 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
     # nodes whose position primitive controls every axis by position end at its goal
     goal_nodes = {i for i, n in enumerate(graph.nodes_) if goal_ends and all(
         m == "position" for m in mps["position"][n["position"]].attractor.modes_)}
+
+    def turns(o) -> bool:
+        """Whether the visit now entered turns the hand (its orientation goal lies more than
+        ``turn_angle`` from the hand's rotation): a node with force axes that turns the hand
+        (the light bulb's unscrew) ends with its turn, like a goal node."""
+        if not goal_ends or "orientation" not in labels:
+            return False
+        ori = active["orientation"][labels["orientation"]]
+        g = ori.goal_world(_frame_pose(frames[ori.frame_name], o))
+        return tf.quat_angle(g, np.asarray(o.ee_pose[arm], dtype=float)[3:]) > turn_angle
+
+    turning = turns(obs)
     for steps in range(1, max_steps + 1):  # noqa: B007 - read after the loop
         now = float(obs.t) - t0
         if world.success():
@@ -330,7 +342,7 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
                   end_tolerance, orientation_tolerance, hand_settle, here, arrive_tolerance,
                   blocked_tolerance, now - still_since)
         done = None  # whether the node's primitives have run their course, once known
-        if node in goal_nodes:
+        if node in goal_nodes or turning:
             # a position attractor ends at its goal: then the classifier says where to go
             done = _converged(*course)
             nxt, prob = graph.choose(node, x, prev if edge_goals else None,
@@ -362,6 +374,7 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
                 nodes.append((node, now))
                 ee = np.asarray(obs.ee_pose[arm], dtype=float)
                 x_ref, v_ref = ee[:3].copy(), np.zeros(3)
+                turning = turns(obs)
         else:
             pending, count = None, 0
         limit = max(stuck_factor * graph.max_visit_.get(node, 1.0), min_stuck_seconds)

@@ -144,10 +144,14 @@ def _frame_clusters(obs: list[_Obs], k: int) -> np.ndarray:
     in which two segments' ends lie closest (a frame attached to the hand does not count):
     two approaches of one box end together in the box's frame however far apart they are in
     the others, and k-means on the ends in all frames at once lets the frames that vary most
-    decide."""
+    decide. The ends are the whole signal, the position entity's scaled force included: a
+    press ends where the approach before it did, and compared on the position alone the two
+    began as one cluster (the light bulb's unscrew and the descent onto the bulb, which
+    Baum-Welch then never told apart: log-likelihood 31525 against 31946 from the ground
+    truth's labels)."""
     from sklearn.cluster import AgglomerativeClustering
 
-    ends = np.stack([np.stack([x[-1][:3] for x in o.x]) for o in obs])       # (n, F, 3)
+    ends = np.stack([np.stack([x[-1] for x in o.x]) for o in obs])           # (n, F, d)
     d = np.linalg.norm(ends[:, None] - ends[None], axis=3)                  # (n, n, F)
     for i, o in enumerate(obs):
         if o.attached is not None and o.attached.any():

@@ -36,6 +36,10 @@ CYCLE = 2.4
 SOCKET_TOP = 0.06
 BULB_Z = SOCKET_TOP + 0.001 + 0.05
 """Height of the bulb's origin (the middle of its glass) when screwed in, m."""
+GRASP_DZ = 0.0
+"""Height of the grasp above the bulb's origin (the middle of its glass), m."""
+PULL = np.array([0.0, 0.0, 6.0])
+"""The teacher's pull on the bulb while it unscrews it (world z), N."""
 INNER = 0.07
 """Half the inner width of the box, m."""
 
@@ -122,33 +126,40 @@ class LightBulb(Task):
         return bool(np.all(np.abs(rel[:2]) < INNER) and rel[2] < 0.08)
 
     def demonstrate(self, teacher: Teacher) -> None:
-        """Approach, grasp, then unscrew cycles (rotate while pulling up, release, rotate back,
-        regrasp) until the bulb is loose; pull it out, carry it to the box, drop it."""
+        """Approach (hover above the holder, descend onto the bulb), grasp, then unscrew
+        cycles (rotate while pulling up with :data:`PULL`, the paper's position/force
+        primitive; pause still pulling, release, rotate back, regrasp) until the bulb gives;
+        hold it a moment, pull it out back to the hover point, carry it to the box, drop it."""
         rng = teacher.rng
         bulb = self.frame_pose("bulb")
         start_yaw = -CYCLE / 2 - 0.1     # the hand's yaws are the world's (the bulb is round)
-        grasp = bulb[:3] + [0, 0, 0.005]
-        teacher.move("approach bulb", grasp + [0, 0, 0.12 + rng.uniform(0, 0.04)],
-                     yaw_down(start_yaw), frame="bulb", turn_frame="world")
+        grasp = bulb[:3] + [0, 0, GRASP_DZ]
+        hover = grasp + [0, 0, 0.12 + rng.uniform(0, 0.04)]
+        teacher.move("approach bulb", hover, yaw_down(start_yaw), frame="holder",
+                     turn_frame="world")
         teacher.move("approach bulb", grasp, frame="bulb", speed=0.6)
         pull = ("position", "position", "force")
         for _ in range(6):          # until loose (at most six cycles)
             teacher.grip("grasp bulb", 0.0, frame="bulb", force=20.0, duration=0.45)
             sweep = CYCLE * rng.uniform(0.95, 1.05)
             teacher.turn("unscrew bulb",
-                         lambda: np.r_[grasp[:2], self.frame_pose("bulb")[2] + 0.005],
+                         lambda: np.r_[grasp[:2], self.frame_pose("bulb")[2] + GRASP_DZ],
                          start_yaw, sweep, until=lambda: self.loose, frame="thread",
-                         control=pull, force=np.array([0.0, 0.0, 2.0]), speed=0.7,
-                         turn_frame="world")
-            teacher.wait(0.2)
+                         control=pull, force=PULL, speed=0.7,
+                         turn_frame="world", steps=20, step_seconds=0.06)
             if self.loose:
+                # the bulb gave: the hand stops pulling at once and holds the freed bulb for
+                # a moment (a person feels it give, then draws it out) where it is (a target
+                # left below would first pull it back down)
+                teacher.pose = teacher.task.observe().ee_pose[teacher.arm].copy()
+                teacher.wait(0.3, "hold bulb", frame="bulb")
                 break
+            teacher.wait(0.2, force=PULL)   # a turn that did not free it: still pulling
             teacher.grip("release bulb", 1.0, frame="bulb", duration=0.35)
-            up = self.frame_pose("bulb")[2] + 0.005
+            up = self.frame_pose("bulb")[2] + GRASP_DZ
             teacher.move("rotate back", np.r_[grasp[:2], up], yaw_down(start_yaw),
                          frame="bulb", speed=1.2, turn_frame="world")
-        teacher.move("pull out bulb", teacher.pose[:3] + [0, 0, 0.15], frame="holder",
-                     speed=0.7)
+        teacher.move("pull out bulb", hover, frame="holder", speed=0.7)
         box = self.frame_pose("box")
         drop = np.r_[box[:2] + rng.uniform(-0.02, 0.02, 2), 0.17 + rng.uniform(0, 0.03)]
         teacher.move("carry bulb to box", drop, yaw_down(0.0), frame="box",
