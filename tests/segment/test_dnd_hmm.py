@@ -180,7 +180,7 @@ def test_initial_clusters_tell_a_press_from_an_approach_to_the_same_point():
     """The position entity's segments carry the force (scaled) beside the position: three
     segments end at rest on a point, three end on it pressing (4 N, 0.1 scaled); compared
     on the position alone they are one cluster."""
-    from lfdkit.segment.dnd_hmm import _Obs, _frame_clusters
+    from lfdkit.segment.dnd_hmm import _frame_clusters, _Obs
 
     rng = np.random.default_rng(2)
     obs = []
@@ -229,3 +229,17 @@ def test_a_state_only_one_demo_uses_is_dropped():
     assert shared.n_states_ == kept.n_states_ - 1
     assert all(len(u) >= 2 for u in users(shared))
     assert sorted(mp["frame"] for mp in shared.mps_) == ["a", "b", "c"]
+
+
+def test_a_press_holds_the_force_of_its_pressing_samples():
+    """Against the mean taken by hand: a rest that holds 6 N for 6 samples after 4 samples of
+    a grasp at 0 N presses 6 N on z; x and y never exceed the threshold: their plain means."""
+    from lfdkit.segment.dnd_hmm import _pressing_mean
+
+    f = np.zeros((10, 3))
+    f[:, 0] = 0.5
+    f[4:, 2] = 6.0
+    f[0, 1] = -1.0
+    got = _pressing_mean(f, 1.5)
+    assert np.allclose(got, [0.5, -0.1, 6.0])
+    assert np.allclose(f.mean(axis=0)[2], 3.6)          # what the plain mean would say

@@ -30,7 +30,8 @@ ended in that frame, kept beside it), and each axis is force-controlled when the
 force exceeds ``force_threshold`` (2.5 N) while the assigned segments' mean speed along that
 axis of the state's frame, over each segment's final rest (after its last motion, where a force
 axis presses while it holds still), is below ``velocity_threshold``; otherwise
-position-controlled; the force target is the mean force over those rests. (Over the whole
+position-controlled; the force target is the mean force over those rests' samples that
+press (:func:`_pressing_mean`). (Over the whole
 segment a push that first slides the object could never be force-controlled. The paper's
 1e-3 m/s lies below the velocity estimate's noise at rest on the simulated teacher's demos,
 3-9 mm/s: the default is 1e-2 m/s, half the ZVC's rest threshold.)
@@ -129,6 +130,21 @@ class _Obs:
     speed: np.ndarray  # (F, 3) mean absolute velocity per axis of each frame at the final rest
     attached: np.ndarray | None = None  # (F,) frames that moved with the hand in this segment
     rest_force: np.ndarray | None = None  # (F, 3) mean force (N) in each frame at the final rest
+    press_force: np.ndarray | None = None  # (F, 3) the same over the samples that press
+
+
+def _pressing_mean(f: np.ndarray, threshold: float) -> np.ndarray:
+    """Per axis, the mean of ``f (n, 3)`` over the samples whose magnitude exceeds
+    ``threshold`` on that axis (the plain mean where none does): the force a rest held while
+    it pressed. A press's final rest also holds the grasp that began it and, where the object
+    gave, the moment after; over all of it the light bulb's 6 N pull averaged 4.3 N, and a
+    replay pulling that hard reads as a bulb that gave."""
+    out = f.mean(axis=0)
+    for a in range(f.shape[1]):
+        on = np.abs(f[:, a]) > threshold
+        if on.any():
+            out[a] = f[on, a].mean()
+    return out
 
 
 def _best_of_restarts(job: tuple) -> dict:
@@ -288,11 +304,15 @@ class DNDHMM(Segmenter):
                 # force-controlled axis holds still while it presses
                 rest = a + int(moving[-1]) + 1 if moving.size else a
                 rest = min(rest, b - max(1, (b - a) // 10))
-                rest_force = (np.stack([x[rest:b, 3:6].mean(axis=0) / self.force_scale
-                                        for x in xs]) if self.entity == "position" else None)
+                rest_force = press_force = None
+                if self.entity == "position":
+                    rest_force = np.stack([x[rest:b, 3:6].mean(axis=0) / self.force_scale
+                                           for x in xs])
+                    press_force = np.stack([_pressing_mean(x[rest:b, 3:6] / self.force_scale,
+                                                           self.force_threshold) for x in xs])
                 seq.append(_Obs(di, a, b, [x[idx] for x in xs], [v[idx] for v in vs],
                                 np.stack([np.abs(v[rest:b, :3]).mean(axis=0) for v in vs]),
-                                attached, rest_force))
+                                attached, rest_force, press_force))
             seqs.append(seq)
         return seqs
 
@@ -533,7 +553,9 @@ class DNDHMM(Segmenter):
                   "confidence": float(pi[s, j]), "target": mean.tolist(),
                   "control": control, "n_segments": len(assigned)}
             if self.entity == "position":
-                mp["force_target"] = [float(force[a]) if control[a] == "force" else 0.0
+                press = np.mean([o.press_force[j] for o in assigned], axis=0) if assigned \
+                    else force
+                mp["force_target"] = [float(press[a]) if control[a] == "force" else 0.0
                                       for a in range(3)]
             # where the assigned segments ended, in the state's frame: the replay goal
             ends = (np.mean([o.x[j][-1] for o in assigned], axis=0) if assigned
