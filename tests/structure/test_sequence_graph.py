@@ -32,3 +32,16 @@ def test_knn_vote_matches_sklearn():
     ref = KNeighborsClassifier(n_neighbors=5).fit(x, y)
     q = rng.normal(size=(25, 3))
     np.testing.assert_allclose(clf.proba(q), ref.predict_proba(q))
+
+
+def test_evidence_after_a_press_starts_where_its_force_lets_go():
+    """A press (5 N) whose successor's visit begins at sample 10 while the force still holds
+    for two samples, then drops to 0.4 N: the evidence is the 0.05 s from sample 12 on."""
+    from lfdkit.structure.sequence_graph import _after_event
+
+    t = np.arange(40) * 0.01
+    f = np.r_[np.full(12, 5.0), np.full(28, 0.4)]
+    assert _after_event(f, t, 10, 40, 0.05) == (12, 17)
+    assert _after_event(f, t, 10, 14, 0.05) == (12, 14)          # the visit ends first
+    # a force that never lets go: from the boundary, at least one sample
+    assert _after_event(np.full(40, 5.0), t, 10, 40, 0.0) == (10, 11)

@@ -242,10 +242,12 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
     position ends when its primitives have run their course, and its classifier only chooses
     among the successors (:meth:`SequenceGraph.choose`); a node with force axes has no goal to
     reach on them, and its classifier decides when to leave as well (the paper's scheme, used
-    for every node without ``goal_ends``). The paper's classifiers decide both; with a handful
-    of simulated demonstrations, the contact forces of a grasp (from -5 to +3.5 N at the
-    end of the nine light-bulb grasps) made "stay" a matter of chance once the hand had
-    closed, and a regrasp stayed put.
+    for every node without ``goal_ends``), unless the visit turns the hand by more than
+    ``turn_angle`` rad (the light bulb's unscrew: force along z while the wrist turns), which
+    ends with its turn as a goal node ends at its goal. The paper's classifiers decide both;
+    with a handful of simulated demonstrations, the contact forces of a grasp (from -5 to +3.5
+    N at the end of the nine light-bulb grasps) made "stay" a matter of chance once the hand
+    had closed, and a regrasp stayed put.
     """
     if skill.kind != "sequence_graph":
         raise SkillError(f"execute runs sequence-graph skills; this one is {skill.kind!r}")

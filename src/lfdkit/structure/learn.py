@@ -162,7 +162,9 @@ def learn_sequence_graph(demos: Sequence[Demonstration], *, task: str | None = N
     graph = SequenceGraph(entities=ENTITIES, node_entities=node_entities,
                           classifier=classifier, random_state=random_state)
     mp_frames = {e: {lab: d["frame"] for lab, d in m.items()} for e, m in prims.items()}
-    graph.fit(demos, labels, frames, arm, mp_frames, goals)
+    force_mps = [lab for lab, d in prims.get("position", {}).items()
+                 if "force" in d["attractor"]["modes_"]]
+    graph.fit(demos, labels, frames, arm, mp_frames, goals, force_primitives=force_mps)
     frame_objs = [demos[0].frame(f) for f in frames]
     meta = {"method": method, "demos": len(demos),
             "demo_seeds": [d.meta.get("seed") for d in demos],

@@ -12,7 +12,13 @@ Transition classifiers. For node ``n`` the samples of each visit are labelled ``
 except its end, labelled with the node that followed (or :data:`END` when the demo ended there):
 the rest after the visit's last motion, and at least its last ``switch_seconds`` -- the states
 in which the teacher moved on. (Labelling only the last instants would give the same resting
-state both labels: a person pauses before moving on.) The feature state (:func:`state_features`)
+state both labels: a person pauses before moving on.) A visit of a node whose position
+primitive presses (has a force axis) that ends while the arm still moves ended at an event,
+not at a rest: the light bulb's turn stops the moment the bulb gives. Its own samples then all
+say "stay" and the evidence for its successor is the ``switch_seconds`` after the event, from
+where the press's force has halved (:func:`_after_event`); the last instants before the give
+look like those of a turn that did not free the bulb, and labelled "hold it, then pull it
+out" they made the replay pull out bulbs that still held. The feature state (:func:`state_features`)
 is the end effector's position in every frame, the tared wrist force and the hand. Each node's
 classifier sees the offset from its own position primitive's goal, in that primitive's frame,
 and the log of its length (so that "at the goal", a ball, is a single threshold), the wrench and
@@ -108,14 +114,30 @@ def state_features(demo: Demonstration, frames: Sequence[str], arm: str, *,
     return np.concatenate(parts, axis=1)
 
 
-def _moving(demo: Demonstration, arm: str) -> np.ndarray:
-    """Per sample, whether the hand moves (the ZVC's rest thresholds on each entity)."""
+def _moving(demo: Demonstration, arm: str,
+            entities: Sequence[str] = ("position", "orientation", "hand")) -> np.ndarray:
+    """Per sample, whether the hand moves (the ZVC's rest thresholds on each of
+    ``entities``)."""
     sig, _ = entity_signals(demo, arm)
     thresholds = {"position": 0.02, "orientation": 0.1, "hand": 0.2}
     out = np.zeros(len(demo), dtype=bool)
     for entity, (_, vel) in sig.items():
-        out |= np.linalg.norm(vel[:, :3], axis=1) > thresholds[entity]
+        if entity in entities:
+            out |= np.linalg.norm(vel[:, :3], axis=1) > thresholds[entity]
     return out
+
+
+def _after_event(force: np.ndarray, t: np.ndarray, b: int, end: int, seconds: float
+                 ) -> tuple[int, int]:
+    """The samples ``[s0, c)`` of a successor's visit ``[b, end)`` that show the event a press
+    ended at: from where the force magnitude ``force (T,)`` first falls below half its value
+    at the press's last sample ``b - 1`` (the segmentation's boundary comes a few samples
+    before the force lets go; ``b`` where it never does), for ``seconds`` (at least one
+    sample, at most to ``end``)."""
+    low = np.flatnonzero(force[b:end] < 0.5 * force[b - 1])
+    s0 = b + int(low[0]) if low.size else b
+    until = int(np.searchsorted(t, t[s0] + seconds))
+    return s0, max(min(until, end), s0 + 1)
 
 
 class _Fitted:
@@ -275,13 +297,16 @@ class SequenceGraph:
     def fit(self, demos: Sequence[Demonstration], labels: Sequence[dict[str, np.ndarray]],
             frames: Sequence[str], arm: str,
             mp_frames: dict[str, dict[str, str]] | None = None,
-            mp_goals: dict[str, dict[str, np.ndarray]] | None = None) -> SequenceGraph:
+            mp_goals: dict[str, dict[str, np.ndarray]] | None = None,
+            force_primitives: Sequence[str] = ()) -> SequenceGraph:
         """Build from demos and, per demo, each entity's per-sample primitive labels ``(T,)``.
 
         ``mp_frames`` (entity -> label -> frame) restricts each node's classifier to the
         position in its own position primitive's frame (plus wrench and hand; default: every
         frame), and ``mp_goals`` (entity -> label -> goal in that frame's coordinates) centres
-        it on the primitive's goal (default: the origin).
+        it on the primitive's goal (default: the origin). ``force_primitives``: the position
+        primitives with a force axis; a visit of their nodes that ends in mid-motion is
+        labelled from its successor's first instants (module docstring).
         """
         if self.classifier not in CLASSIFIERS:
             raise LfdkitError(f"unknown classifier {self.classifier!r}; use one of "
@@ -326,9 +351,11 @@ class SequenceGraph:
         self.start_nodes_ = [runs[0][0] for runs in self.visits_]
         self.max_visit_: dict[int, float] = {}
         samples: dict[int, tuple[list, list]] = {i: ([], []) for i in range(len(self.nodes_))}
+        nf = len(self.frames_)
         for demo, runs, x in zip(demos, self.visits_, feats, strict=True):
             xs = x
             moving = _moving(demo, arm)
+            arm_moving = _moving(demo, arm, ("position", "orientation"))
             for k, ((node, a, b), (edge, path)) in enumerate(zip(runs, _contexts(runs),
                                                                   strict=True)):
                 nxt = runs[k + 1][0] if k + 1 < len(runs) else END
@@ -344,6 +371,15 @@ class SequenceGraph:
                 settled = a + int(moving_idx[-1]) + 1 if moving_idx.size else a
                 cut = min(settled, last)
                 cut = min(max(cut, a + 1), b - 1) if b - a > 1 else a
+                if nxt != END and arm_moving[b - 1] and self.nodes_[node].get(
+                        "position") in force_primitives:
+                    # a press that ended in mid-motion ended at an event (the bulb gave):
+                    # the state the teacher moved on from lies just after it
+                    f = np.linalg.norm(xs[:, 3 * nf:3 * nf + 3], axis=1)
+                    s0, c = _after_event(f, demo.t, b, runs[k + 1][2], self.switch_seconds)
+                    samples[node][0].extend([xs[a:b], xs[s0:c]])
+                    samples[node][1].extend([np.full(b - a, node), np.full(c - s0, nxt)])
+                    continue
                 samples[node][0].append(xs[a:b])
                 samples[node][1].append(np.r_[np.full(cut - a, node), np.full(b - cut, nxt)])
         nf = len(self.frames_)
