@@ -199,13 +199,15 @@ def _converged(mps: dict, labels: dict[str, str], frames: dict, obs, x_ref: np.n
         blocked = blocked_tol is not None and off < blocked_tol and still >= hand_settle
         if off >= arrive_tol and not blocked:
             return False
-    if "orientation" in labels:
-        ori = mps["orientation"][labels["orientation"]]
-        g = ori.goal_world(_frame_pose(frames[ori.frame_name], obs))
-        angle = tf.quat_angle(g, q_ref)
-        if angle >= ori_tol:
-            return False
+    if "orientation" in labels and _turn_left(mps, labels, frames, obs, q_ref) >= ori_tol:
+        return False
     return hand_still >= hand_settle
+
+
+def _turn_left(mps: dict, labels: dict[str, str], frames: dict, obs, q: np.ndarray) -> float:
+    """The angle (rad) from rotation ``q`` to node ``labels``' orientation goal in ``obs``."""
+    ori = mps["orientation"][labels["orientation"]]
+    return tf.quat_angle(ori.goal_world(_frame_pose(frames[ori.frame_name], obs)), q)
 
 
 def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
@@ -325,9 +327,8 @@ def execute(skill: Skill, world: World, *, max_seconds: float | None = None,
         (the light bulb's unscrew) ends with its turn, like a goal node."""
         if not goal_ends or "orientation" not in labels:
             return False
-        ori = active["orientation"][labels["orientation"]]
-        g = ori.goal_world(_frame_pose(frames[ori.frame_name], o))
-        return tf.quat_angle(g, np.asarray(o.ee_pose[arm], dtype=float)[3:]) > turn_angle
+        hand = np.asarray(o.ee_pose[arm], dtype=float)[3:]
+        return _turn_left(active, labels, frames, o, hand) > turn_angle
 
     turning = turns(obs)
     for steps in range(1, max_steps + 1):  # noqa: B007 - read after the loop

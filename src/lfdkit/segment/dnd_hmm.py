@@ -306,10 +306,10 @@ class DNDHMM(Segmenter):
                 rest = min(rest, b - max(1, (b - a) // 10))
                 rest_force = press_force = None
                 if self.entity == "position":
-                    rest_force = np.stack([x[rest:b, 3:6].mean(axis=0) / self.force_scale
-                                           for x in xs])
-                    press_force = np.stack([_pressing_mean(x[rest:b, 3:6] / self.force_scale,
-                                                           self.force_threshold) for x in xs])
+                    held = [x[rest:b, 3:6] / self.force_scale for x in xs]
+                    rest_force = np.stack([f.mean(axis=0) for f in held])
+                    press_force = np.stack([_pressing_mean(f, self.force_threshold)
+                                            for f in held])
                 seq.append(_Obs(di, a, b, [x[idx] for x in xs], [v[idx] for v in vs],
                                 np.stack([np.abs(v[rest:b, :3]).mean(axis=0) for v in vs]),
                                 attached, rest_force, press_force))

@@ -114,17 +114,12 @@ def state_features(demo: Demonstration, frames: Sequence[str], arm: str, *,
     return np.concatenate(parts, axis=1)
 
 
-def _moving(demo: Demonstration, arm: str,
-            entities: Sequence[str] = ("position", "orientation", "hand")) -> np.ndarray:
-    """Per sample, whether the hand moves (the ZVC's rest thresholds on each of
-    ``entities``)."""
+def _moving(demo: Demonstration, arm: str) -> dict[str, np.ndarray]:
+    """Per entity, per sample, whether it moves (the ZVC's rest thresholds)."""
     sig, _ = entity_signals(demo, arm)
     thresholds = {"position": 0.02, "orientation": 0.1, "hand": 0.2}
-    out = np.zeros(len(demo), dtype=bool)
-    for entity, (_, vel) in sig.items():
-        if entity in entities:
-            out |= np.linalg.norm(vel[:, :3], axis=1) > thresholds[entity]
-    return out
+    return {entity: np.linalg.norm(vel[:, :3], axis=1) > thresholds[entity]
+            for entity, (_, vel) in sig.items()}
 
 
 def _after_event(force: np.ndarray, t: np.ndarray, b: int, end: int, seconds: float
@@ -354,8 +349,11 @@ class SequenceGraph:
         nf = len(self.frames_)
         for demo, runs, x in zip(demos, self.visits_, feats, strict=True):
             xs = x
-            moving = _moving(demo, arm)
-            arm_moving = _moving(demo, arm, ("position", "orientation"))
+            per_entity = _moving(demo, arm)
+            none = np.zeros(len(demo), dtype=bool)
+            arm_moving = per_entity.get("position", none) | per_entity.get("orientation", none)
+            moving = arm_moving | per_entity.get("hand", none)
+            force = np.linalg.norm(xs[:, 3 * nf:3 * nf + 3], axis=1)
             for k, ((node, a, b), (edge, path)) in enumerate(zip(runs, _contexts(runs),
                                                                   strict=True)):
                 nxt = runs[k + 1][0] if k + 1 < len(runs) else END
@@ -375,14 +373,13 @@ class SequenceGraph:
                         "position") in force_primitives:
                     # a press that ended in mid-motion ended at an event (the bulb gave):
                     # the state the teacher moved on from lies just after it
-                    f = np.linalg.norm(xs[:, 3 * nf:3 * nf + 3], axis=1)
-                    s0, c = _after_event(f, demo.t, b, runs[k + 1][2], self.switch_seconds)
+                    s0, c = _after_event(force, demo.t, b, runs[k + 1][2],
+                                         self.switch_seconds)
                     samples[node][0].extend([xs[a:b], xs[s0:c]])
                     samples[node][1].extend([np.full(b - a, node), np.full(c - s0, nxt)])
                     continue
                 samples[node][0].append(xs[a:b])
                 samples[node][1].append(np.r_[np.full(cut - a, node), np.full(b - cut, nxt)])
-        nf = len(self.frames_)
         self.columns_ = {}
         self.goals_ = {}
         self.cylindrical_nodes_ = set()
