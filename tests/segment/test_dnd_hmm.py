@@ -13,9 +13,10 @@ OFFSETS = {"a": np.array([0.0, 0.0, 0.05]), "b": np.array([0.05, 0.0, 0.0]),
            "c": np.array([0.0, -0.05, 0.02])}
 
 
-def three_object_demo(seed, hz=50.0, stop_short=True, detour=False):
+def three_object_demo(seed, hz=50.0, stop_short=True, detour=False, pause=0.0):
     """Reach a, then b, then c (each at a fixed offset in its object's frame), pausing between;
-    with ``detour``, by way of a point in the world after a."""
+    with ``detour``, by way of a point in the world after a; with ``pause``, the reach to b
+    stops halfway for that long (s) and goes on."""
     rng = np.random.default_rng(seed)
     objs = {k: np.r_[rng.uniform(-0.4, 0.4, 2), 0.0] for k in "abc"}
     pos = [np.r_[0.0, 0.0, 0.4] + rng.normal(0, 0.03, 3)]
@@ -25,6 +26,10 @@ def three_object_demo(seed, hz=50.0, stop_short=True, detour=False):
         n = int(hz * rng.uniform(0.8, 1.2))
         frac = 0.85 if stop_short and (seed + ord(k)) % 3 == 0 else 1.0  # some stop short
         move = minimum_jerk(pos[-1], pos[-1] + frac * (goal - pos[-1]), n)
+        if k == "b" and pause:
+            half = minimum_jerk(pos[-1], 0.5 * (pos[-1] + move[-1]), n // 2)
+            move = np.concatenate([half, np.tile(half[-1], (int(pause * hz), 1)),
+                                   minimum_jerk(half[-1], move[-1], n // 2)])
         rest = np.tile(move[-1], (int(0.3 * hz), 1))
         pieces += [move, rest]
         truth.append(Segment(start, start + len(move) + len(rest), f"reach {k}",
@@ -243,3 +248,24 @@ def test_a_press_holds_the_force_of_its_pressing_samples():
     got = _pressing_mean(f, 1.5)
     assert np.allclose(got, [0.5, -0.1, 6.0])
     assert np.allclose(f.mean(axis=0)[2], 3.6)          # what the plain mean would say
+
+
+def test_a_pause_halfway_is_not_read_as_the_attractor():
+    """The reach to b stops halfway for 0.4 s in three demos of six; the ZVC joins the halves
+    (one segment). The DND reads a point at rest as lying at its attractor, so the pause's
+    points are left out: b's attractor is as tight as without pauses and where it is. (With
+    them it spread 8 cm along the reach and its target moved 4 mm.)"""
+    def b_state(pause):
+        demos = [three_object_demo(s, stop_short=False, pause=pause if s % 2 else 0.0)
+                 for s in range(6)]
+        hmm = get_segmenter("dnd", k_range=(1, 4), n_restarts=2, random_state=0).fit(demos)
+        assert hmm.n_states_ == 3 and len({labs[1] for labs in hmm.labels_}) == 1
+        k = next(i for i, mp in enumerate(hmm.mps_) if mp["frame"] == "b")
+        dnd = hmm.dnds_[k][hmm.frames_.index("b")]
+        return dnd.mean_[:3], np.sqrt(np.diag(dnd.covariance_)[:3])
+
+    mean0, sd0 = b_state(0.0)
+    mean, sd = b_state(0.4)
+    assert np.all(sd < 1.5 * sd0), (sd, sd0)
+    assert np.linalg.norm(mean - OFFSETS["b"]) < 0.002 and \
+        np.linalg.norm(mean0 - OFFSETS["b"]) < 0.002, (mean, mean0)

@@ -8,7 +8,12 @@ frames ``f`` (the task spaces) of Directional Normal Distributions::
     log p(seg_i | k) = logsumexp_f [log pi_kf + sum_{j in seg_i} log DND(x_ij^f, v_ij^f; th_kf)]
 
 where ``x_ij^f`` is the entity's signal in frame ``f`` at ``m`` points evenly spread over the
-segment (position and force / 40 for the position entity, the gripper for the hand). Baum-Welch
+segment's motion and its final rest (position and force / 40 for the position entity, the
+gripper for the hand). A rest before the motion or inside it (a pause the ZVC joined, a short
+rest merged in) is left out: the DND reads a point at rest as lying at its attractor, and the
+light bulb's wrist, which paused 0.4 s halfway through some of its turns back, took a second
+orientation primitive for those turns (K 4, label accuracy 0.82; without the pauses' points
+K 3, 0.97). Baum-Welch
 runs in log space over all demos (a list of variable-length segment sequences). The M-step fits
 each ``DND_kf`` to *all* of state ``k``'s segments (weights ``gamma_ik``) and sets the frame
 weights ``pi_kf`` to the state's mean frame posterior ``rho_ikf``. Fitting a component only to
@@ -283,11 +288,18 @@ class DNDHMM(Segmenter):
             seq = []
             speed = np.linalg.norm(vs[0][:, :3], axis=1)
             for a, b in zip(edges[:-1], edges[1:], strict=True):
-                # a rest *before* the motion is not at this primitive's attractor: skip it
+                # the points: the motion and its final rest. A rest *before* the motion, or
+                # *inside* it (a pause the ZVC joined, a short rest merged in), is not at
+                # this primitive's attractor, yet the DND reads a point at rest as lying there
                 moving = np.flatnonzero(speed[a:b] > zvc.thresholds_[self.entity])
-                first = a + int(moving[0]) if moving.size else a
-                idx = np.unique(np.linspace(first, b - 1, self.points_per_segment).round()
-                                .astype(int))
+                if moving.size:
+                    held = np.arange(a + int(moving[-1]) + 1, b)
+                    pts = np.r_[a + moving, held]
+                    idx = np.unique(pts[np.linspace(0, len(pts) - 1, self.points_per_segment)
+                                        .round().astype(int)])
+                else:
+                    idx = np.unique(np.linspace(a, b - 1, self.points_per_segment).round()
+                                    .astype(int))
                 attached = None
                 if world is not None and min_path is not None and b - a > 1:
                     # an attractor cannot sit in a frame that moves with the hand (a grasped
