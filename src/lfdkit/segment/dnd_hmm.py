@@ -292,9 +292,9 @@ class DNDHMM(Segmenter):
                 # *inside* it (a pause the ZVC joined, a short rest merged in), is not at
                 # this primitive's attractor, yet the DND reads a point at rest as lying there
                 moving = np.flatnonzero(speed[a:b] > zvc.thresholds_[self.entity])
+                settled = a + int(moving[-1]) + 1 if moving.size else a  # the final rest
                 if moving.size:
-                    held = np.arange(a + int(moving[-1]) + 1, b)
-                    pts = np.r_[a + moving, held]
+                    pts = np.r_[a + moving, np.arange(settled, b)]
                     idx = np.unique(pts[np.linspace(0, len(pts) - 1, self.points_per_segment)
                                         .round().astype(int)])
                 else:
@@ -314,8 +314,7 @@ class DNDHMM(Segmenter):
                                          for j in range(len(xs))])
                 # the final rest (after the last motion; at least the last tenth): where a
                 # force-controlled axis holds still while it presses
-                rest = a + int(moving[-1]) + 1 if moving.size else a
-                rest = min(rest, b - max(1, (b - a) // 10))
+                rest = min(settled, b - max(1, (b - a) // 10))
                 rest_force = press_force = None
                 if self.entity == "position":
                     held = [x[rest:b, 3:6] / self.force_scale for x in xs]
